@@ -1,0 +1,5 @@
+import sys
+
+from brdfval.cli import main
+
+sys.exit(main())

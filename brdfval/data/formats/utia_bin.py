@@ -1,0 +1,55 @@
+"""UTIA ``.bin`` BRDF files.
+
+No header: 248,832 little-endian float64 values (1,990,656 bytes) in C order
+``B[channel][theta_i][phi_i][theta_v][phi_v]`` (SPEC, "The UTIA anisotropic BRDF table").
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from brdfval.data.formats._atomic import write_bytes_atomic
+from brdfval.data.formats._sniff import sniff_format
+from brdfval.data.grid import TABLE_SHAPE
+from brdfval.data.table import BRDFTable
+from brdfval.errors import BRDFFormatError
+
+__all__ = ["BIN_SIZE", "read_bin", "write_bin"]
+
+BIN_VALUES = int(np.prod(TABLE_SHAPE))
+BIN_SIZE = BIN_VALUES * 8
+
+
+def read_bin(path: str | os.PathLike[str], name: str | None = None) -> BRDFTable:
+    """Read a UTIA ``.bin`` table; the name defaults to the file stem."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise BRDFFormatError(path, f"cannot be read ({exc.strerror or exc})") from exc
+    if len(data) != BIN_SIZE:
+        other = sniff_format(data[:16])
+        if other not in (None, "bin"):
+            raise BRDFFormatError(path, f"is a {other} file, not a UTIA .bin table")
+        kind = "truncated" if len(data) < BIN_SIZE else "too long"
+        raise BRDFFormatError(
+            path,
+            f"{kind}: a UTIA .bin table is {BIN_SIZE} bytes (248,832 float64 values), "
+            f"this file has {len(data)}",
+        )
+    values = np.frombuffer(data, dtype="<f8").reshape(TABLE_SHAPE)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        flat = int(np.flatnonzero(bad)[0])
+        raise BRDFFormatError(
+            path, f"holds {int(bad.sum())} NaN or infinite values (first at flat index {flat})"
+        )
+    return BRDFTable(values.astype(np.float64), name=name or path.stem, metadata={"source": str(path)})
+
+
+def write_bin(table: BRDFTable, path: str | os.PathLike[str]) -> Path:
+    """Write ``table`` as a UTIA ``.bin`` file, atomically."""
+    return write_bytes_atomic(path, np.ascontiguousarray(table.values, dtype="<f8").tobytes())

@@ -1,0 +1,35 @@
+"""Exceptions raised by brdfval.
+
+Every error about a file names the file; every error about a value names the value.
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+
+__all__ = ["BRDFValError", "BRDFFormatError", "BRDFValueError"]
+
+
+class BRDFValError(Exception):
+    """Base class of all brdfval errors."""
+
+
+class BRDFFormatError(BRDFValError, ValueError):
+    """A file that cannot be read as what its name or content says it is.
+
+    Parameters
+    ----------
+    path
+        The file at fault.
+    problem
+        What is wrong with it, in words a user can act on.
+    """
+
+    def __init__(self, path: str | PathLike[str], problem: str) -> None:
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
+class BRDFValueError(BRDFValError, ValueError):
+    """A value (array, parameter, sample position) outside what is allowed."""

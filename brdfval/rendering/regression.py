@@ -1,0 +1,1 @@
+"""pytest plugin for image-regression testing of Mitsuba renderings (filled in by the rendering work)."""

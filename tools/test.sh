@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The test suite: set-up (idempotent), lint, then the default (not slow) tests.
+# Extra arguments go to pytest, e.g. `bash tools/test.sh -m slow` for the long tests.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bash "$ROOT/tools/setup.sh"
+cd "$ROOT"
+.venv/bin/ruff check brdfval plugins tests benchmarks
+.venv/bin/python -m pytest "$@"
