@@ -1,0 +1,1 @@
+"""Experiments: the paper's metrics and its cross-validation comparison of sampling methods."""

@@ -1,0 +1,58 @@
+"""Images for people: sRGB encoding of linear values and atomic PNG writing.
+
+Linear values are encoded with colour-science's sRGB transfer function (IEC 61966-2-1) after
+an exposure scale; `log_tonemap` compresses the large dynamic range of BRDF mosaics.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from brdfval.data.formats._atomic import write_bytes_atomic
+
+__all__ = ["encode_srgb", "log_tonemap", "write_png", "read_png"]
+
+
+def encode_srgb(linear: ArrayLike, exposure: float = 1.0) -> NDArray[np.uint8]:
+    """8-bit sRGB of linear RGB values ``(..., 3)`` scaled by ``exposure`` and clipped to [0, 1]."""
+    import colour
+
+    x = np.clip(np.asarray(linear, dtype=np.float64) * exposure, 0.0, 1.0)
+    encoded = colour.cctf_encoding(x, function="sRGB")
+    return np.round(np.asarray(encoded) * 255.0).astype(np.uint8)
+
+
+def log_tonemap(values: ArrayLike, decades: float = 3.0) -> NDArray:
+    """Map positive values to [0, 1] on a log scale spanning ``decades`` below the maximum."""
+    v = np.maximum(np.asarray(values, dtype=np.float64), 0.0)
+    peak = float(v.max()) or 1.0
+    floor = peak * 10.0 ** (-decades)
+    return np.clip(np.log10(np.maximum(v, floor) / floor) / decades, 0.0, 1.0)
+
+
+def write_png(image: ArrayLike, path: str | os.PathLike[str]) -> Path:
+    """Write an ``(h, w)`` or ``(h, w, 3|4)`` image as PNG, atomically.
+
+    ``uint8`` arrays are written as they are; float arrays are taken as display values in [0, 1].
+    """
+    from PIL import Image
+
+    a = np.asarray(image)
+    if a.dtype != np.uint8:
+        a = np.round(np.clip(a, 0.0, 1.0) * 255.0).astype(np.uint8)
+    buffer = io.BytesIO()
+    Image.fromarray(a).save(buffer, format="PNG")
+    return write_bytes_atomic(path, buffer.getvalue())
+
+
+def read_png(path: str | os.PathLike[str]) -> NDArray[np.uint8]:
+    """Read a PNG as a uint8 array."""
+    from PIL import Image
+
+    with Image.open(path) as img:
+        return np.asarray(img.convert("RGB"))

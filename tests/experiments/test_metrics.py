@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+
+from brdfval.data.grid import TABLE_SHAPE
+from brdfval.data.table import BRDFTable
+from brdfval.experiments.metrics import instability, psnr, psnr_many
+
+
+def test_psnr_hand_computed():
+    ref = BRDFTable(np.zeros(TABLE_SHAPE))
+    est = np.zeros(TABLE_SHAPE)
+    # one reciprocal sample (ti=2,pi=3,tv=4,pv=5) off by 0.1 in R only: mean-RGB squared error 0.01/3
+    est[0, 2, 3, 4, 5] = 0.1
+    assert psnr(ref, est) == pytest.approx(10 * np.log10(29161 / (0.01 / 3)))
+    # its reciprocal twin is the same sample: it is not counted twice
+    est[0, 4, 5, 2, 3] = 0.1
+    assert psnr(ref, est) == pytest.approx(10 * np.log10(29161 / (0.01 / 3)))
+    # a uniform error of 0.01 in every channel: SSE = n_s * 1e-4, PSNR = 40 dB
+    assert psnr(ref, np.full(TABLE_SHAPE, 0.01)) == pytest.approx(40.0)
+    assert psnr(ref, ref) == float("inf")
+    stack = np.stack([np.full(TABLE_SHAPE, 0.01), np.full(TABLE_SHAPE, 0.001)])
+    np.testing.assert_allclose(psnr_many(ref.values, stack), [40.0, 60.0])
+
+
+def test_instability_hand_computed():
+    # differences 1, 3 -> population std 1
+    assert instability([40.0, 45.0], [39.0, 42.0]) == pytest.approx(1.0)
+    assert instability([40.0, 41.0, 42.0], [38.0, 39.0, 40.0]) == pytest.approx(0.0)
+    with pytest.raises(ValueError, match="equal-length"):
+        instability([1.0], [1.0, 2.0])
