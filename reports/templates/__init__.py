@@ -1,0 +1,1 @@
+"""Report templates, installed as the package ``brdfval.reports.templates``."""
