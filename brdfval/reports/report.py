@@ -1,0 +1,398 @@
+"""Comparison reports for material scientists: one self-contained HTML folder per experiment.
+
+The report answers, for the materials and sample budgets of one ``brdfval evaluate`` run: which
+sampling method reconstructs best (mean PSNR, Section 8 and Figure 7a), how stable it is
+(instability IS, Figure 7b), and what the difference looks like (sphere and cylinder renderings
+with 10x difference images, Figures 3, 8 and 9). It is written into a temporary folder beside the
+target and swapped in at the end, so a reader never sees a half-written report or assets of an
+earlier run mixed with this one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import importlib.metadata
+import json
+import math
+import os
+import platform
+import shutil
+import tempfile
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from brdfval import __version__
+from brdfval.data.formats import read_pattern
+from brdfval.data.grid import N_RECIPROCAL_SAMPLES
+from brdfval.experiments.metrics import CHANNEL_HANDLING
+from brdfval.reports.results import ExperimentResults, load_results
+
+__all__ = ["build_report", "REFERENCE_METHODS", "choose_detail_count", "replace_folder"]
+
+#: Methods shown in the tables but not ranked: the per-material optimum approximation and the bound.
+REFERENCE_METHODS = ("adaptive", "oracle")
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    if value is None or not math.isfinite(value):
+        return "—"
+    return f"{value:.{digits}f}"
+
+
+def _table_rows(
+    values: dict[str, dict[str, float]],
+    methods: Sequence[str],
+    counts: Sequence[int],
+    best: str | None,
+    digits: int = 2,
+) -> list[dict[str, Any]]:
+    """Rows of a method-by-count table; ``best`` is ``"max"``, ``"min"`` or None."""
+    rows = []
+    best_per_count: dict[int, float] = {}
+    if best:
+        for c in counts:
+            column = [
+                values.get(m, {}).get(str(c))
+                for m in methods
+                if m not in REFERENCE_METHODS and values.get(m, {}).get(str(c)) is not None
+            ]
+            column = [v for v in column if math.isfinite(v)]
+            if column:
+                best_per_count[c] = max(column) if best == "max" else min(column)
+    for m in methods:
+        cells = []
+        for c in counts:
+            v = values.get(m, {}).get(str(c))
+            is_best = (
+                v is not None and m not in REFERENCE_METHODS and c in best_per_count
+                and math.isfinite(v) and v == best_per_count[c]
+            )
+            cells.append({"count": c, "raw": "" if v is None else repr(float(v)),
+                          "text": _fmt(v, digits), "best": is_best})
+        rows.append({"method": m, "cells": cells})
+    return rows
+
+
+def _summary_values(results: ExperimentResults, key: str) -> dict[str, dict[str, float]]:
+    raw = results.summary.get(key) or {}
+    return {m: {str(c): float(v) for c, v in per.items() if v is not None} for m, per in raw.items()}
+
+
+def choose_detail_count(counts: Sequence[int], preferred: int = 1438) -> int:
+    """The count shown per material: ``preferred`` when run, else the nearest run count."""
+    return min(counts, key=lambda c: (abs(c - preferred), -c))
+
+
+def _category_table(metadata: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    rows: dict[str, dict[str, Any]] = {}
+    for meta in metadata.values():
+        cat = str(meta.get("category", "unknown"))
+        row = rows.setdefault(cat, {"category": cat, "total": 0, "strong": 0, "weak": 0, "one": 0,
+                                    "two": 0, "two_colors": 0})
+        row["total"] += 1
+        anisotropy = meta.get("anisotropy")
+        row["strong"] += anisotropy == "strong"
+        row["weak"] += anisotropy == "weak"
+        highlights = int(meta.get("highlights") or 0)
+        row["one"] += highlights == 1
+        row["two"] += highlights == 2
+        row["two_colors"] += bool(meta.get("two_colors"))
+    ordered = sorted(rows.values(), key=lambda r: (-r["total"], r["category"]))
+    if ordered:
+        total = {"category": "total"}
+        for key in ("total", "strong", "weak", "one", "two", "two_colors"):
+            total[key] = sum(r[key] for r in ordered)
+        ordered.append(total)
+    return ordered
+
+
+def replace_folder(new: Path, target: Path) -> None:
+    """Put folder ``new`` in place of ``target``: two renames, the old folder deleted afterwards.
+
+    Between the renames ``target`` is briefly absent, never half-written or mixed.
+    """
+    old = None
+    if target.exists():
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        if old.exists():
+            shutil.rmtree(old)
+        os.replace(target, old)
+    os.replace(new, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _versions() -> dict[str, str]:
+    out = {}
+    for name in ("mitsuba", "drjit", "numpy", "scipy", "colour-science", "flip-evaluator"):
+        with contextlib.suppress(importlib.metadata.PackageNotFoundError):
+            out[name] = importlib.metadata.version(name)
+    return out
+
+
+def _provenance(results: ExperimentResults, parameters: dict[str, Any]) -> dict[str, Any]:
+    run = dict(results.summary.get("provenance") or {})
+    return {
+        **{f"run_{k}": v for k, v in run.items()},
+        "run_parameters": results.summary.get("parameters", {}),
+        "results_folder": str(results.path.resolve()),
+        "report_date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "report_brdfval_version": __version__,
+        "report_machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
+                          f"{platform.system()} {platform.release()})",
+        "report_python": platform.python_version(),
+        "report_versions": _versions(),
+        "report_parameters": parameters,
+    }
+
+
+def _flatten(prefix: str, value: Any) -> list[tuple[str, str]]:
+    if isinstance(value, dict):
+        rows = []
+        for k, v in value.items():
+            rows += _flatten(f"{prefix}.{k}" if prefix else str(k), v)
+        return rows
+    if isinstance(value, list | tuple):
+        return [(prefix, ", ".join(str(v) for v in value))]
+    return [(prefix, str(value))]
+
+
+def _material_section(
+    name: str,
+    results: ExperimentResults,
+    db: Any,
+    assets: Path,
+    count: int,
+    scenes: Sequence[str],
+    render: bool,
+    spp: int,
+    resolution: int,
+) -> dict[str, Any]:
+    from brdfval.imaging import write_png
+    from brdfval.reports.images import mosaic_image, pattern_image
+
+    section: dict[str, Any] = {"name": name, "category": results.categories().get(name, "?"),
+                               "patterns": [], "renderings": [], "notes": []}
+    section["psnr"] = [(m, _fmt(results.psnr(name, m, count))) for m in results.methods]
+    reference = db[name]
+    mosaic = mosaic_image(reference)
+    write_png(mosaic, assets / f"mosaic_{name}.png")
+    section["mosaic"] = f"assets/mosaic_{name}.png"
+    candidates = {}
+    for method in results.methods:
+        pattern_path = results.path / "patterns" / method / str(count) / f"{name}.json"
+        if pattern_path.is_file():
+            pattern = read_pattern(pattern_path)
+            write_png(pattern_image(mosaic, pattern), assets / f"pattern_{name}_{method}.png")
+            section["patterns"].append({"method": method, "count": pattern.count,
+                                        "src": f"assets/pattern_{name}_{method}.png"})
+        else:
+            section["notes"].append(f"No {method} pattern at {count} samples in the results folder.")
+            continue
+        if render:
+            from brdfval.experiments.evaluate import reconstruct_result
+
+            try:
+                candidates[method] = reconstruct_result(results.path, method, count, name, db)
+            except Exception as exc:  # shown in the report, not hidden
+                section["notes"].append(f"{method}: reconstruction failed ({exc}).")
+    if render and candidates:
+        from brdfval.rendering.compare import compare_renderings
+
+        for scene in scenes:
+            out_dir = assets / f"render_{name}_{scene}"
+            outcome = compare_renderings(reference, candidates, scene=scene, spp=spp,
+                                         out_dir=out_dir, width=resolution, height=resolution)
+            grid_png = _find_grid_png(out_dir, outcome)
+            metrics = _metrics_rows(outcome, out_dir)
+            section["renderings"].append({
+                "scene": scene,
+                "src": grid_png.relative_to(assets.parent).as_posix(),
+                "metrics": metrics,
+            })
+    return section
+
+
+def _find_grid_png(out_dir: Path, outcome: Any) -> Path:
+    if isinstance(outcome, dict):
+        for key in ("grid_png", "png", "grid"):
+            if key in outcome and str(outcome[key]).endswith(".png"):
+                return Path(outcome[key])
+    pngs = sorted(out_dir.glob("*.png"))
+    if not pngs:
+        raise FileNotFoundError(f"comparison in {out_dir} wrote no PNG grid")
+    return pngs[0]
+
+
+def _metrics_rows(outcome: Any, out_dir: Path) -> list[dict[str, str]]:
+    metrics_path = out_dir / "metrics.json"
+    data = json.loads(metrics_path.read_text()) if metrics_path.is_file() else outcome
+    per = data.get("candidates", data) if isinstance(data, dict) else {}
+    rows = []
+    for cand, values in per.items():
+        if not isinstance(values, dict):
+            continue
+        rows.append({
+            "name": cand,
+            "psnr": _fmt(values.get("psnr")),
+            "ciede2000": _fmt(values.get("ciede2000"), 3),
+            "flip": _fmt(values.get("flip"), 4),
+        })
+    return rows
+
+
+def build_report(
+    results_dir: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    db: Any = None,
+    materials: Sequence[str] | None = None,
+    max_materials: int = 12,
+    count: int | None = None,
+    scenes: Sequence[str] = ("sphere", "cylinder"),
+    render: bool = True,
+    spp: int = 64,
+    resolution: int = 128,
+    pdf: bool = False,
+    title: str = "brdfval comparison report",
+    progress: bool = True,
+) -> Path:
+    """Write the HTML report of an experiment folder into ``out`` (replacing it atomically).
+
+    Parameters
+    ----------
+    results_dir
+        Folder written by ``brdfval evaluate``.
+    out
+        Report folder to (re)create: ``index.html``, ``assets/``, ``report.json``, optionally
+        ``report.pdf``.
+    db
+        The database the run used (for reference tables and the category table); by default the
+        built-in database recorded in the run's provenance, or the default one.
+    materials, max_materials
+        Materials given a detailed section (default: the run's first ``max_materials``, chosen to
+        cover as many categories as possible).
+    count
+        Sample count of the detailed sections (default: 1438 or the nearest count run).
+    scenes, render, spp, resolution
+        Comparison renderings (Mitsuba) of each detailed material.
+    pdf
+        Also print ``report.pdf`` with headless Chromium.
+
+    Returns
+    -------
+    Path
+        The report's ``index.html``.
+    """
+    from jinja2 import Environment, FileSystemLoader, select_autoescape
+    from tqdm import tqdm
+
+    results = load_results(results_dir)
+    if db is None:
+        from brdfval.data.database import load_database
+
+        db_path = (results.summary.get("provenance") or {}).get("database", {}).get("path")
+        db = load_database(db_path if db_path and Path(db_path).is_dir() else None)
+    counts = results.counts
+    detail_count = count if count is not None else choose_detail_count(counts)
+    if detail_count not in counts:
+        from brdfval.errors import BRDFValueError
+
+        raise BRDFValueError(f"count {detail_count} was not run; the run has counts {counts}")
+    chosen = list(materials) if materials else _spread_over_categories(results, max_materials)
+
+    target = Path(out)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))
+    try:
+        assets = staging / "assets"
+        assets.mkdir()
+        templates = resources.files("brdfval.reports.templates")
+        (assets / "report.css").write_text(templates.joinpath("report.css").read_text())
+        figures = []
+        for fig in sorted((results.path / "figures").glob("*.png")):
+            shutil.copy2(fig, assets / fig.name)
+            svg = fig.with_suffix(".svg")
+            if svg.is_file():
+                shutil.copy2(svg, assets / svg.name)
+            figures.append({"src": f"assets/{fig.name}", "caption": _figure_caption(fig.stem)})
+        sections = []
+        for name in tqdm(chosen, desc="report materials", unit="material", disable=not progress):
+            sections.append(_material_section(name, results, db, assets, detail_count, scenes,
+                                              render, spp, resolution))
+        parameters = {"materials": chosen, "count": detail_count, "scenes": list(scenes),
+                      "render": render, "spp": spp, "resolution": resolution}
+        provenance = _provenance(results, parameters)
+        status = "complete" if results.complete else ("failed" if results.failed else "partial")
+        env = Environment(loader=FileSystemLoader(str(templates)), autoescape=select_autoescape())
+        html = env.get_template("report.html.j2").render(
+            title=title,
+            run_id=results.run_id,
+            status=status,
+            failed=results.failed,
+            missing=results.missing,
+            summary_complete=bool(results.summary.get("complete")),
+            n_rows=len(results.rows),
+            n_expected=len(results.materials) * len(results.methods) * len(counts),
+            counts=counts,
+            n_s=f"{N_RECIPROCAL_SAMPLES:,}",
+            channel_handling=CHANNEL_HANDLING,
+            psnr_table=_table_rows(_summary_values(results, "mean_psnr"), results.methods, counts, "max"),
+            is_table=_table_rows(_summary_values(results, "instability"), results.methods, counts, "min"),
+            seconds_table=_table_rows(_summary_values(results, "mean_seconds"), results.methods, counts,
+                                      None, digits=3),
+            figures=figures,
+            database={"description": _describe_db(db)},
+            category_table=_category_table(dict(db.metadata)),
+            materials=sections,
+            detail_count=detail_count,
+            provenance=provenance,
+            provenance_rows=_flatten("", provenance),
+        )
+        (staging / "index.html").write_text(html, encoding="utf-8")
+        (staging / "report.json").write_text(json.dumps({
+            "run_id": results.run_id, "status": status, "summary": results.summary,
+            "provenance": provenance}, indent=2, default=str))
+        if pdf:
+            from brdfval.reports.browser import print_pdf
+
+            print_pdf(staging / "index.html", staging / "report.pdf")
+        replace_folder(staging, target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return target / "index.html"
+
+
+def _describe_db(db: Any) -> str:
+    path = getattr(db, "path", None)
+    return f"{len(db)} materials at {path}" if path else f"{len(db)} materials"
+
+
+def _figure_caption(stem: str) -> str:
+    if stem.startswith("fig6"):
+        count = stem.split("_")[-1]
+        return (f"Figure 6 analogue: PSNR of every material at {count} samples, materials sorted by the "
+                "PSNR of adaptive sampling; marker shapes show categories.")
+    if stem.startswith("fig7"):
+        return "Figure 7 analogue: (a) mean PSNR and (b) instability IS versus sample count."
+    return stem.replace("_", " ")
+
+
+def _spread_over_categories(results: ExperimentResults, limit: int) -> list[str]:
+    """Up to ``limit`` materials of the run, taken round-robin over categories."""
+    by_cat: dict[str, list[str]] = {}
+    cats = results.categories()
+    for m in results.materials:
+        by_cat.setdefault(cats.get(m, "?"), []).append(m)
+    chosen: list[str] = []
+    queues = [list(v) for _, v in sorted(by_cat.items())]
+    while len(chosen) < limit and any(queues):
+        for q in queues:
+            if q and len(chosen) < limit:
+                chosen.append(q.pop(0))
+    return chosen
+
+
