@@ -1,4 +1,69 @@
 """Mitsuba 3 plugins of brdfval, installed as the package ``brdfval_mitsuba``.
 
-``import brdfval_mitsuba`` (after choosing a Mitsuba variant) registers the ``utia`` BSDF.
+``import brdfval_mitsuba`` registers the ``utia`` BSDF (tabulated anisotropic UTIA BRDFs,
+Filip & Vavra 2014, Section 3) with Mitsuba. Choose the variant first with
+``brdfval.mitsuba_env.import_mitsuba()`` (or ``mi.set_variant``); when no variant is set, the
+import chooses one through ``import_mitsuba()``. After switching variants call `register()`
+again.
+
+Public API
+----------
+register() -> None
+    Register ``utia`` for the current variant (done by the import).
+utia_dict(table, *, by_key=False, **options) -> dict
+    A ``mi.load_dict`` entry for an in-memory table.
+register_table(table, key=None) -> str / unregister_table(key) / get_table(key)
+    Registry of in-memory tables referenced by ``<string name="table_key" .../>``.
+bsdf_class() -> type
+    The plugin class of the current variant (for subclassing), also ``UTIABSDF``.
 """
+
+from __future__ import annotations
+
+from typing import Any
+
+from .utia_bsdf import PLUGIN_NAME, bsdf_class
+from .utia_registry import get_table, register_table, unregister_table, utia_dict
+
+__all__ = [
+    "register",
+    "bsdf_class",
+    "utia_dict",
+    "register_table",
+    "unregister_table",
+    "get_table",
+    "PLUGIN_NAME",
+    "UTIABSDF",
+]
+
+_registered: set[str] = set()
+
+
+def _mitsuba() -> Any:
+    import mitsuba as mi
+
+    if mi.variant() is None:
+        from brdfval.mitsuba_env import import_mitsuba
+
+        mi = import_mitsuba()
+    return mi
+
+
+def register() -> None:
+    """Register the ``utia`` BSDF with Mitsuba for the current variant (idempotent)."""
+    mi = _mitsuba()
+    variant = mi.variant()
+    if variant in _registered:
+        return
+    cls = bsdf_class(mi)
+    mi.register_bsdf(PLUGIN_NAME, lambda props: cls(props))
+    _registered.add(variant)
+
+
+def __getattr__(name: str) -> Any:
+    if name == "UTIABSDF":
+        return bsdf_class(_mitsuba())
+    raise AttributeError(f"module 'brdfval_mitsuba' has no attribute {name!r}")
+
+
+register()

@@ -1,0 +1,88 @@
+"""In-memory tables for the ``utia`` BSDF, and scene-dictionary helpers.
+
+A reconstruction (Filip & Vavra 2014, Section 4) is rendered without writing a file: either its
+values travel in the scene dictionary as a ``mi.TensorXf`` (`utia_dict`, the default), or the
+table is registered under a string key that the dictionary or an XML scene names
+(``<string name="table_key" value="..."/>``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import threading
+from typing import Any
+
+import numpy as np
+
+from brdfval.data.table import BRDFTable
+from brdfval.errors import BRDFValueError
+
+__all__ = ["register_table", "unregister_table", "get_table", "utia_dict"]
+
+_tables: dict[str, BRDFTable] = {}
+_lock = threading.Lock()
+_counter = itertools.count()
+
+
+def _as_table(table: BRDFTable | np.ndarray) -> BRDFTable:
+    return table if isinstance(table, BRDFTable) else BRDFTable(np.asarray(table))
+
+
+def register_table(table: BRDFTable | np.ndarray, key: str | None = None) -> str:
+    """Keep ``table`` in memory under ``key`` (a fresh key when None) and return the key."""
+    table = _as_table(table)
+    with _lock:
+        if key is None:
+            key = f"{table.name}#{next(_counter)}"
+        _tables[key] = table
+    return key
+
+
+def unregister_table(key: str) -> None:
+    """Forget a registered table (scenes already loaded keep their copy)."""
+    with _lock:
+        _tables.pop(key, None)
+
+
+def get_table(key: str) -> BRDFTable:
+    """The table registered under ``key``; raises `BRDFValueError` naming the known keys."""
+    with _lock:
+        if key not in _tables:
+            raise BRDFValueError(
+                f"utia BSDF: no table registered under {key!r}; registered: {sorted(_tables) or 'none'}"
+            )
+        return _tables[key]
+
+
+def utia_dict(table: BRDFTable | np.ndarray, *, by_key: bool = False, **options: Any) -> dict[str, Any]:
+    """A ``mi.load_dict`` entry for a ``utia`` BSDF showing an in-memory table.
+
+    Parameters
+    ----------
+    table
+        A `BRDFTable` or its ``(3, 6, 48, 6, 48)`` values.
+    by_key
+        Register the table (`register_table`) and pass its key instead of a tensor.
+    **options
+        Further plugin parameters: ``rotation``, ``scale``, ``two_sided``, ``sampling``,
+        ``defensive``.
+
+    Examples
+    --------
+    >>> scene = mi.load_dict({"type": "scene", "shape": {"type": "sphere",
+    ...                       "bsdf": utia_dict(table, rotation=30.0)}})  # doctest: +SKIP
+    """
+    import mitsuba as mi
+
+    if mi.variant() is None:
+        raise BRDFValueError(
+            "utia_dict: choose a Mitsuba variant first (brdfval.mitsuba_env.import_mitsuba())"
+        )
+    table = _as_table(table)
+    entry: dict[str, Any] = {"type": "utia"}
+    if by_key:
+        entry["table_key"] = register_table(table)
+    else:
+        entry["values"] = mi.TensorXf(np.ascontiguousarray(table.values, dtype=np.float32))
+    entry.update(options)
+    return entry
