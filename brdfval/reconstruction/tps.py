@@ -1,0 +1,367 @@
+"""Thin-plate splines on the periodic azimuthal grid: kernels, direct solve, incremental updates.
+
+Filip & Vavra 2014 reconstruct missing values with thin-plate splines in each azimuthal subspace
+(Section 6). A subspace is periodic in both azimuths, so the spline used here is the thin-plate
+spline *on the torus*: the interpolant minimising the bending energy
+
+    E[f] = integral over the torus of f_xx^2 + 2 f_xy^2 + f_yy^2  (= integral of (Laplacian f)^2)
+
+subject to ``f(x_j) = y_j``. Its kernel is the biharmonic Green's function of the torus of side
+``L = 48`` (grid units, one unit = 7.5 degrees),
+
+    G(x) = 1 / L^2 * sum_{k in Z^2, k != 0} exp(2 pi i k.x / L) / |2 pi k / L|^4,
+
+which is ``r^2 log r / (8 pi)`` (the planar thin-plate kernel) plus a smooth function and is exactly
+periodic, so a sample near ``phi = 352.5`` informs ``phi = 0``. The null space of ``E`` on the torus
+is the constants (linear functions are not periodic), so the spline is
+
+    f(x) = c + sum_j w_j G(x - x_j),   sum_j w_j = 0,
+
+one bordered linear system ``[[G_SS + lambda I, 1], [1^T, 0]] [w; c] = [y; 0]`` that is
+non-singular for any ``n >= 1`` distinct nodes (``G`` is positive definite on zero-sum weights).
+Consequently there is no degenerate case: one sample gives a constant, two give the smoothest
+periodic bump through both. The kernel is evaluated on the 48x48 node offsets by an inverse FFT of
+``|k|^-4`` with the aliases ``k + 48 j`` summed.
+
+A subspace with an elevation-0 direction is 1-D (the view azimuth only): the same construction in
+one dimension is the periodic cubic spline (minimiser of the integral of ``f''^2``). A diagonal
+subspace (``theta_i = theta_v``) is symmetric, ``B(phi_i, phi_v) = B(phi_v, phi_i)``: each sample
+also counts at its mirror image, with the same weight, which gives the kernel
+``G(x - y) + G(x - sigma y)`` (``sigma`` swaps the two azimuths) on the 1176 nodes
+``phi_i <= phi_v``.
+
+All three RGB channels (or all channels of a whole database) are solved with one factorisation and
+a multi-column right-hand side. `IncrementalSpline` keeps the inverse of the bordered system and
+updates it in ``O(n^2)`` when a node is added (bordering) or removed (block-inverse downdate), and
+evaluates the reconstruction at every node as one matrix product with the precomputed kernel
+rows: the machinery that makes Algorithm 1 take seconds (Section 6 reports 70 minutes).
+
+The private flags ``periodic=False`` (planar ``r^2 log r`` with a linear polynomial, azimuths not
+wrapped) and ``mirror=False`` (diagonal subspaces not symmetrised) exist for tests and benchmarks
+showing what wrap and reciprocity contribute; production code never clears them.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from brdfval.data.grid import N_PHI
+from brdfval.reconstruction.subspaces import subspaces
+
+__all__ = [
+    "torus_kernel_2d",
+    "circle_kernel_1d",
+    "node_coordinates",
+    "node_kernel",
+    "solve_spline",
+    "reconstruct_subspace",
+    "IncrementalSpline",
+]
+
+_ALIASES = 6
+
+
+@lru_cache(maxsize=4)
+def torus_kernel_2d(period: int = N_PHI, aliases: int = _ALIASES) -> NDArray:
+    """Biharmonic Green's function of the torus at the integer offsets, shape ``(L, L)``.
+
+    ``G[a, b] = G((a, b))`` with offsets taken modulo ``L``; the series over ``k`` is summed over
+    ``(2 * aliases + 1)^2`` aliases of each FFT bin (its tail is below 1e-6 relative).
+    """
+    L = int(period)
+    q = np.fft.fftfreq(L, d=1.0 / L)
+    j = np.arange(-aliases, aliases + 1) * L
+    kx = (q[:, None] + j[None, :]).ravel()
+    k2 = kx[:, None] ** 2 + kx[None, :] ** 2
+    with np.errstate(divide="ignore"):
+        spec = np.where(k2 > 0, 1.0 / np.where(k2 > 0, k2, 1.0) ** 2, 0.0)
+    spec = spec.reshape(L, 2 * aliases + 1, L, 2 * aliases + 1).sum(axis=(1, 3))
+    g = np.real(np.fft.ifft2(spec)) * (L / (2.0 * np.pi)) ** 4
+    g.setflags(write=False)
+    return g
+
+
+@lru_cache(maxsize=4)
+def circle_kernel_1d(period: int = N_PHI, aliases: int = 64) -> NDArray:
+    """Green's function of ``d^4/dx^4`` on the circle at the integer offsets (periodic cubic spline)."""
+    L = int(period)
+    q = np.fft.fftfreq(L, d=1.0 / L)
+    k = (q[:, None] + np.arange(-aliases, aliases + 1)[None, :] * L)
+    with np.errstate(divide="ignore"):
+        spec = np.where(k != 0, 1.0 / np.where(k != 0, k, 1.0) ** 4, 0.0).sum(axis=1)
+    g = np.real(np.fft.ifft(spec)) * (L / (2.0 * np.pi)) ** 4
+    g.setflags(write=False)
+    return g
+
+
+def node_coordinates(kind: str) -> NDArray:
+    """Azimuth indices of the nodes of a subspace kind: ``(m, 2)`` (``phi_i, phi_v``) or ``(m, 1)``."""
+    sub = {s.kind: s for s in subspaces()}[kind]
+    if kind == "point":
+        return np.zeros((1, 1), dtype=np.int64)
+    if kind == "line":
+        return sub.positions[:, 3:4].copy()
+    return sub.positions[:, [1, 3]].copy()
+
+
+def _planar_tps(d2: NDArray) -> NDArray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(d2 > 0, 0.5 * d2 * np.log(np.where(d2 > 0, d2, 1.0)), 0.0)
+
+
+@lru_cache(maxsize=16)
+def node_kernel(kind: str, periodic: bool = True, mirror: bool = True) -> tuple[NDArray, NDArray]:
+    """Kernel matrix between all nodes of a subspace kind, and its polynomial basis.
+
+    Returns
+    -------
+    K : NDArray
+        ``(m, m)`` symmetric kernel matrix (``m`` = 1, 48, 1176 or 2304).
+    P : NDArray
+        ``(m, p)`` polynomial basis: the constant (``p = 1``) for the periodic spline; ``1, x(, y)``
+        for the planar one (``periodic=False``).
+    """
+    x = node_coordinates(kind)
+    m = len(x)
+    if kind == "point":
+        K, P = np.zeros((1, 1)), np.ones((1, 1))
+    elif kind == "line":
+        d = x[:, 0][:, None] - x[:, 0][None, :]
+        if periodic:
+            K, P = circle_kernel_1d()[d % N_PHI], np.ones((m, 1))
+        else:
+            K = np.abs(d).astype(float) ** 3
+            P = np.column_stack([np.ones(m), x[:, 0]]).astype(float)
+    else:
+        a, b = x[:, 0], x[:, 1]
+        sym = kind == "diagonal" and mirror
+        if periodic:
+            g = torus_kernel_2d()
+            K = g[(a[:, None] - a[None, :]) % N_PHI, (b[:, None] - b[None, :]) % N_PHI]
+            if sym:
+                K = K + g[(a[:, None] - b[None, :]) % N_PHI, (b[:, None] - a[None, :]) % N_PHI]
+            P = np.ones((m, 1))
+        else:
+            d2 = (a[:, None] - a[None, :]) ** 2 + (b[:, None] - b[None, :]) ** 2
+            K = _planar_tps(d2.astype(float))
+            if sym:
+                d2m = (a[:, None] - b[None, :]) ** 2 + (b[:, None] - a[None, :]) ** 2
+                K = K + _planar_tps(d2m.astype(float))
+                P = np.column_stack([np.ones(m), a + b]).astype(float)
+            else:
+                P = np.column_stack([np.ones(m), a, b]).astype(float)
+    K = np.ascontiguousarray(K, dtype=np.float64)
+    K.setflags(write=False)
+    P.setflags(write=False)
+    return K, P
+
+
+def solve_spline(K_ss: NDArray, P_s: NDArray, y: NDArray, smoothing: float = 0.0) -> tuple[NDArray, NDArray]:
+    """Weights ``w (n, C)`` and polynomial coefficients ``c (p, C)`` of the bordered spline system.
+
+    ``[[K_ss + smoothing I, P_s], [P_s^T, 0]] [w; c] = [y; 0]``, one factorisation for all ``C``
+    right-hand-side columns. Where the planar system is singular (fewer samples than polynomial
+    terms, or collinear samples) the minimum-norm least-squares solution is used.
+    """
+    n, p = P_s.shape
+    A = np.zeros((n + p, n + p))
+    A[:n, :n] = K_ss
+    if smoothing:
+        A[np.arange(n), np.arange(n)] += float(smoothing)
+    A[:n, n:] = P_s
+    A[n:, :n] = P_s.T
+    rhs = np.zeros((n + p, y.shape[1]))
+    rhs[:n] = y
+    try:
+        sol = scipy.linalg.solve(A, rhs, assume_a="sym", check_finite=False)
+        if not np.all(np.isfinite(sol)):
+            raise np.linalg.LinAlgError("non-finite solution")
+    except (np.linalg.LinAlgError, scipy.linalg.LinAlgError):
+        sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    return sol[:n], sol[n:]
+
+
+def reconstruct_subspace(
+    kind: str,
+    nodes: ArrayLike,
+    values: ArrayLike,
+    *,
+    smoothing: float = 0.0,
+    periodic: bool = True,
+    mirror: bool = True,
+) -> NDArray:
+    """Spline reconstruction of one subspace at all its nodes from samples at some of them.
+
+    Parameters
+    ----------
+    kind
+        ``point``, ``line``, ``diagonal`` or ``full`` (`brdfval.reconstruction.subspaces`).
+    nodes
+        ``(n,)`` distinct node indices of the samples within the subspace, ``n >= 1``.
+    values
+        ``(n, C)`` sample values (``C = 3`` for RGB; any number of columns is solved at once).
+    smoothing
+        Ridge ``lambda`` added to the kernel diagonal (0: exact interpolation). In units of the
+        kernel, i.e. the trade-off between squared residuals and bending energy in grid units.
+
+    Returns
+    -------
+    NDArray
+        ``(m, C)`` values at every node; equal to ``values`` at ``nodes`` when ``smoothing == 0``.
+    """
+    nodes = np.asarray(nodes, dtype=np.int64).ravel()
+    y = np.asarray(values, dtype=np.float64).reshape(len(nodes), -1)
+    if len(nodes) == 0:
+        raise ValueError("a subspace spline needs at least one sample")
+    if len(np.unique(nodes)) != len(nodes):
+        raise ValueError("reconstruct_subspace got the same node twice")
+    if kind == "point":
+        return y.mean(axis=0, keepdims=True)
+    K, P = node_kernel(kind, periodic, mirror)
+    w, c = solve_spline(K[np.ix_(nodes, nodes)], P[nodes], y, smoothing)
+    return K[:, nodes] @ w + P @ c
+
+
+class IncrementalSpline:
+    """Periodic spline of one subspace under node additions and removals (Algorithm 1's inner loop).
+
+    Holds the inverse of the bordered system ``M = [[0, 1^T], [1, K_SS]]`` (index 0 is the
+    constant), the kernel rows ``K[S, :]`` of the current samples, and the reconstruction at all
+    ``m`` nodes for all ``C`` columns of ``truth``. Adding a node borders ``M^{-1}`` (Schur
+    complement), removing one downdates it (``B11 - b b^T / beta``); both ``O(n^2 + n m C)``. The
+    inverse is recomputed from scratch every ``refresh`` updates to keep rounding from drifting.
+
+    Parameters
+    ----------
+    kind
+        Subspace kind (`node_kernel`).
+    truth
+        ``(m, C)`` true values at every node: samples are read from it.
+    capacity
+        Largest number of samples the spline will hold (preallocation).
+    refresh
+        Updates between exact re-inversions.
+    """
+
+    def __init__(self, kind: str, truth: NDArray, capacity: int = 256, refresh: int = 64) -> None:
+        self.kind = kind
+        self.K, _ = node_kernel(kind)
+        self.truth = np.asarray(truth)
+        self.m, self.C = self.truth.shape
+        if self.m != self.K.shape[0]:
+            raise ValueError(f"truth has {self.m} nodes, a {kind} subspace has {self.K.shape[0]}")
+        cap = max(1, min(int(capacity), self.m))
+        self._rows = np.empty((cap, self.m))
+        self._nodes = np.empty(cap, dtype=np.int64)
+        self._inv = np.empty((cap + 1, cap + 1))
+        self.n = 0
+        self.sampled = np.zeros(self.m, dtype=bool)
+        self.refresh = int(refresh)
+        self._updates = 0
+        self.recon = np.zeros_like(self.truth, dtype=np.float64)
+        self.node_error = np.sum(self.truth**2, axis=1) / 3.0
+        self.sse = float(self.node_error.sum())
+
+    # --- state -------------------------------------------------------------------------------
+    @property
+    def nodes(self) -> NDArray:
+        """Node indices of the current samples (slot order)."""
+        return self._nodes[: self.n].copy()
+
+    @property
+    def mse(self) -> float:
+        """Mean over nodes of the per-node error (mean over RGB of the squared error)."""
+        return self.sse / self.m
+
+    def _grow(self) -> None:
+        cap = 2 * len(self._nodes)
+        rows, nodes = np.empty((cap, self.m)), np.empty(cap, dtype=np.int64)
+        inv = np.empty((cap + 1, cap + 1))
+        rows[: self.n], nodes[: self.n] = self._rows[: self.n], self._nodes[: self.n]
+        inv[: self.n + 1, : self.n + 1] = self._inv[: self.n + 1, : self.n + 1]
+        self._rows, self._nodes, self._inv = rows, nodes, inv
+
+    def _reinvert(self) -> None:
+        n = self.n
+        M = np.zeros((n + 1, n + 1))
+        M[0, 1:] = M[1:, 0] = 1.0
+        M[1:, 1:] = self._rows[:n][:, self._nodes[:n]]
+        self._inv[: n + 1, : n + 1] = np.linalg.inv(M)
+        self._updates = 0
+
+    def _update(self) -> None:
+        n = self.n
+        self._updates += 1
+        if self._updates >= self.refresh:
+            self._reinvert()
+        if n == 0:
+            self.recon[:] = 0.0
+        else:
+            y = self.truth[self._nodes[:n]]
+            inv = self._inv[: n + 1, : n + 1]
+            w = inv[1:, 1:] @ y
+            c = inv[0, 1:] @ y
+            self.recon = self._rows[:n].T @ w
+            self.recon += c
+        diff = self.recon - self.truth
+        err = np.einsum("ij,ij->i", diff, diff)
+        err *= 1.0 / 3.0
+        err[self._nodes[:n]] = 0.0
+        self.node_error = err
+        self.sse = float(err.sum())
+
+    # --- updates -----------------------------------------------------------------------------
+    def add(self, node: int) -> None:
+        """Add a sample at ``node`` and update the reconstruction."""
+        node = int(node)
+        if self.sampled[node]:
+            raise ValueError(f"node {node} already holds a sample")
+        n = self.n
+        if n == len(self._nodes):
+            self._grow()
+        row = self.K[node]
+        if n == 0:
+            d = row[node]
+            self._inv[:2, :2] = [[-d, 1.0], [1.0, 0.0]]
+        else:
+            inv = self._inv[: n + 1, : n + 1]
+            b = np.empty(n + 1)
+            b[0] = 1.0
+            b[1:] = row[self._nodes[:n]]
+            u = inv @ b
+            s = row[node] - b @ u
+            inv += np.outer(u, u / s)
+            self._inv[: n + 1, n + 1] = -u / s
+            self._inv[n + 1, : n + 1] = -u / s
+            self._inv[n + 1, n + 1] = 1.0 / s
+        self._rows[n] = row
+        self._nodes[n] = node
+        self.sampled[node] = True
+        self.n = n + 1
+        self._update()
+
+    def remove(self, node: int) -> None:
+        """Remove the sample at ``node`` and update the reconstruction."""
+        node = int(node)
+        if not self.sampled[node]:
+            raise ValueError(f"node {node} holds no sample")
+        n = self.n
+        j = int(np.flatnonzero(self._nodes[:n] == node)[0])
+        last = n - 1
+        if j != last:  # move the removed slot to the end
+            self._rows[[j, last]] = self._rows[[last, j]]
+            self._nodes[[j, last]] = self._nodes[[last, j]]
+            a, b = j + 1, last + 1
+            self._inv[[a, b], : n + 1] = self._inv[[b, a], : n + 1]
+            self._inv[: n + 1, [a, b]] = self._inv[: n + 1, [b, a]]
+        if n > 1:
+            B = self._inv[: n + 1, : n + 1]
+            col = B[:n, n].copy()
+            B[:n, :n] -= np.outer(col, col / B[n, n])
+        self.sampled[node] = False
+        self.n = n - 1
+        self._update()
