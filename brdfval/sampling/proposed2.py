@@ -1,0 +1,168 @@
+"""Template-based sampling *proposed2* (Filip & Vavra 2014, Section 7, Algorithm 3).
+
+After the 48 alignment samples (Section 8: the template methods allocate them first) and the
+query's rotation estimated from them:
+
+1. measure 16 sparse samples (4 x 4, azimuths 0, 90, 180, 270 degrees for both directions) in
+   every subspace, in the aligned frame;
+2. find the database material ``M`` nearest (L1 after ``L_U ~ a + k L_D``,
+   `brdfval.sampling.matching`) on all samples taken so far, the query excluded;
+3. reconstruct ``M`` from its own values at the same positions (thin-plate splines);
+4. add a sample where ``M``'s reconstruction error is largest (mean over RGB of the squared
+   error, as the PSNR; positions not yet taken);
+5. go to 2 until the count is reached. ``M`` may change at any step; `SamplingResult.info`
+   records the chosen material at every step (``history``).
+
+The count includes the 48 alignment samples and the 4 x 4 grids (231 distinct reciprocal samples:
+a diagonal subspace's grid is symmetric and the elevation-0 rows are single directions), so the
+smallest possible count is 279.
+
+Speed: only the subspace that received the new sample changes ``M``'s reconstruction, so each
+material's per-sample error is cached with a version stamp per subspace and only stale
+subspaces are re-solved; switching to another material re-solves (at most) all 21 subspaces.
+``batch`` > 1 adds that many samples per step (the largest errors), a speed option; the paper's
+algorithm is ``batch = 1`` (the default).
+
+Reconstruction: thin-plate splines from the measured pattern (`brdfval.reconstruction`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from brdfval.data.grid import N_PHI, N_RECIPROCAL_SAMPLES, N_THETA, reciprocal_positions, reciprocal_sample_id
+from brdfval.data.table import luminance
+from brdfval.errors import BRDFValueError
+from brdfval.reconstruction import locate, reconstruct_subspace, subspaces
+from brdfval.sampling.matching import match_distances
+from brdfval.sampling.measurement import Steps, make_result, rotate_positions, unique_positions
+from brdfval.sampling.templates import TemplateLibrary
+
+__all__ = ["grid_positions", "proposed2_steps", "GRID_STEPS"]
+
+#: Azimuth indices of the 4 x 4 initial grid (0, 90, 180, 270 degrees).
+GRID_STEPS = (0, N_PHI // 4, N_PHI // 2, 3 * N_PHI // 4)
+
+_RP = reciprocal_positions()
+
+
+def grid_positions() -> NDArray:
+    """The 4 x 4 samples of every subspace (Algorithm 3, step 1), distinct, canonical."""
+    g = np.array(GRID_STEPS)
+    ti, tv, pi, pv = np.meshgrid(np.arange(N_THETA), np.arange(N_THETA), g, g, indexing="ij")
+    p = np.stack([ti.ravel(), pi.ravel(), tv.ravel(), pv.ravel()], axis=1)
+    return unique_positions(p)
+
+
+class _ErrorCache:
+    """Per-material reconstruction error at every reciprocal sample, re-solved per stale subspace."""
+
+    def __init__(self, library: TemplateLibrary) -> None:
+        self.library = library
+        self.sub_of, self.node_of = locate(_RP)
+        self.subs = subspaces()
+        self.version = np.zeros(len(self.subs), dtype=np.int64)
+        self.cache: dict[int, tuple[NDArray, NDArray]] = {}
+        self.taken = np.zeros(N_RECIPROCAL_SAMPLES, dtype=bool)
+
+    def add(self, ids: NDArray) -> None:
+        self.taken[ids] = True
+        np.add.at(self.version, self.sub_of[ids], 1)
+
+    def errors(self, m: int) -> NDArray:
+        err, stamp = self.cache.get(m, (None, None))
+        if err is None:
+            err, stamp = np.zeros(N_RECIPROCAL_SAMPLES), np.full(len(self.subs), -1)
+        for s in np.flatnonzero(stamp != self.version):
+            sub = self.subs[s]
+            truth = self.library.samples[m, sub.sample_ids]
+            nodes = np.flatnonzero(self.taken[sub.sample_ids])
+            if len(nodes) == 0:
+                e = np.mean(truth**2, axis=1)
+            else:
+                recon = reconstruct_subspace(sub.kind, nodes, truth[nodes])
+                e = np.mean((recon - truth) ** 2, axis=1)
+                e[nodes] = -1.0
+            err[sub.sample_ids] = e
+            stamp[s] = self.version[s]
+        self.cache[m] = (err, stamp)
+        return err
+
+
+def proposed2_steps(
+    library: TemplateLibrary, count: int, exclude: str | list[str] | None = None, batch: int = 1
+) -> Steps:
+    """Algorithm 3 as a step generator (see `brdfval.sampling.measurement`).
+
+    Parameters
+    ----------
+    library
+        The aligned database (no precomputed patterns are needed).
+    count
+        Total number of samples, the 48 alignment samples and the 4 x 4 grids included.
+    exclude
+        Material name(s) never chosen (leave-one-out).
+    batch
+        Samples added per step (1: the paper's algorithm).
+
+    Returns
+    -------
+    SamplingResult
+        Pattern ``method="proposed2"``; ``source_material`` the material chosen last;
+        ``info["history"]`` the material chosen at each step.
+    """
+    from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
+
+    batch = max(1, int(batch))
+    align_q = np.asarray(alignment_slice_positions(), dtype=np.int64)
+    v_align = yield align_q
+    shift = estimate_shift_from_slice(v_align, library.template_slice)
+    align_al = rotate_positions(align_q, -shift)
+    grid_al = grid_positions()
+    grid_al = grid_al[~np.isin(reciprocal_sample_id(grid_al), reciprocal_sample_id(align_al))]
+    n0 = len(align_al) + len(grid_al)
+    if count < n0:
+        raise BRDFValueError(
+            f"proposed2 needs at least {n0} samples (alignment slice and 4x4 grids), got {count}"
+        )
+    v_grid = yield rotate_positions(grid_al, shift)
+    ids = list(reciprocal_sample_id(np.concatenate([align_al, grid_al])))
+    vals = [v_align, v_grid]
+    lum = list(luminance(np.concatenate(vals), axis=1))
+    mask = library.exclude_mask(exclude)
+    if mask.all():
+        raise BRDFValueError("no database material is left to choose from (all excluded)")
+    cache = _ErrorCache(library)
+    cache.add(np.asarray(ids))
+    history: list[str] = []
+    while len(ids) < count:
+        id_arr = np.asarray(ids)
+        m = match_distances(np.asarray(lum), library.luminance[:, id_arr], mask).best
+        history.append(library.names[m])
+        err = cache.errors(m).copy()
+        err[cache.taken] = -np.inf
+        k = min(batch, count - len(ids))
+        new = np.argpartition(-err, k - 1)[:k] if k > 1 else np.array([int(np.argmax(err))])
+        v = yield rotate_positions(_RP[new], shift)
+        v = np.asarray(v, dtype=np.float64).reshape(-1, 3)
+        ids.extend(int(i) for i in new)
+        vals.append(v)
+        lum.extend(luminance(v, axis=1))
+        cache.add(new)
+    positions_al = _RP[np.asarray(ids)]
+    final = history[-1] if history else None
+    switches = int(sum(a != b for a, b in zip(history, history[1:], strict=False)))
+    return make_result(
+        rotate_positions(positions_al, shift),
+        np.concatenate(vals),
+        method="proposed2",
+        source_material=final,
+        parameters={
+            "alignment_shift": int(shift),
+            "initial": int(n0),
+            "batch": batch,
+            "excluded": sorted([exclude] if isinstance(exclude, str) else list(exclude or [])),
+        },
+        info={"history": history, "switches": switches, "materials_used": sorted(set(history))},
+    )
