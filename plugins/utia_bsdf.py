@@ -63,7 +63,7 @@ _classes: dict[str, type] = {}
 
 def _load_values(props: Any, mi: Any) -> tuple[np.ndarray | None, Any, str]:
     """Table values from the plugin properties: ``(numpy or None, tensor or None, name)``."""
-    sources = [k for k in ("filename", "values", "table_key") if props.has_property(k)]
+    sources = [k for k in ("filename", "values", "table_key") if k in props]
     if len(sources) != 1:
         raise BRDFValueError(
             "the utia BSDF needs exactly one of 'filename', 'values' or 'table_key'; got "
@@ -74,7 +74,8 @@ def _load_values(props: Any, mi: Any) -> tuple[np.ndarray | None, Any, str]:
         from brdfval.data.formats import read_brdf
 
         name = str(props["filename"])
-        path = mi.Thread.thread().file_resolver().resolve(name)
+        resolver = mi.file_resolver() if hasattr(mi, "file_resolver") else mi.Thread.thread().file_resolver()
+        path = resolver.resolve(name)
         table = read_brdf(str(path))
         return table.values, None, table.name
     if source == "table_key":
@@ -229,7 +230,15 @@ def _define(mi: Any, dr: Any) -> type:
             value = dr.maximum(mi.Color3f(r, g, b), 0.0) * self.m_scale
             return dr.select(inside, value, 0.0)
 
-        def _pdf_local(self, wi: Any, wo: Any, active: Any):
+        def _pdf_local(self, wi: Any, wo: Any, value: Any, active: Any):
+            """Density of the sampling mixture, restricted to where the BRDF is non-zero.
+
+            Directions where the lookup is 0 (clamped extrapolation, zero table entries) get
+            density 0: a sample landing there has weight 0 and counts as a failed sample, so
+            the reported density is that of the successful samples (what Mitsuba's chi2 test
+            and MIS expect).
+            """
+            active = active & dr.any(value > 0)
             c = self.m_defensive
             pdf = c * dr.maximum(wo.z, 0.0) * dr.inv_pi
             if c < 1.0:
@@ -260,7 +269,7 @@ def _define(mi: Any, dr: Any) -> type:
                 return mi.Float(0.0)
             wi, wo, _ = self._frame(si, wo)
             active = mi.Bool(active) & (wi.z > 0) & (wo.z > 0)
-            return self._pdf_local(wi, wo, active)
+            return self._pdf_local(wi, wo, self._lookup(wi, wo, active), active)
 
         def eval_pdf(self, ctx, si, wo, active=True):
             if not self._enabled(ctx):
@@ -268,7 +277,7 @@ def _define(mi: Any, dr: Any) -> type:
             wi, wo, _ = self._frame(si, wo)
             active = mi.Bool(active) & (wi.z > 0) & (wo.z > 0)
             value = dr.select(active, self._lookup(wi, wo, active) * wo.z, 0.0)
-            return value, self._pdf_local(wi, wo, active)
+            return value, self._pdf_local(wi, wo, value, active)
 
         def sample(self, ctx, si, sample1, sample2, active=True):
             bs = mi.BSDFSample3f()
@@ -289,7 +298,7 @@ def _define(mi: Any, dr: Any) -> type:
                 wo = dr.select(sample1 < self.m_defensive, wo, wo_table)
             active &= wo.z > 0
             value = self._lookup(wi, wo, active) * wo.z
-            pdf = self._pdf_local(wi, wo, active)
+            pdf = self._pdf_local(wi, wo, value, active)
             active &= pdf > 0
             weight = dr.select(active, value / dr.maximum(pdf, 1e-30), 0.0)
             wo.z = dr.select(flip, -wo.z, wo.z)

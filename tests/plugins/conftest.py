@@ -1,0 +1,61 @@
+"""Fixtures of the ``utia`` plugin tests: Mitsuba in a JIT variant and analytic test tables."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from brdfval.data.table import BRDFTable
+
+
+def _half_vector_lobe(ti, pi, tv, pv, alpha_x: float, alpha_y: float, angle_deg: float) -> np.ndarray:
+    """Anisotropic Gaussian lobe in the half-vector slopes (reciprocal by construction)."""
+    wi = np.stack([np.sin(ti) * np.cos(pi), np.sin(ti) * np.sin(pi), np.cos(ti)])
+    wv = np.stack([np.sin(tv) * np.cos(pv), np.sin(tv) * np.sin(pv), np.cos(tv)])
+    h = wi + wv
+    h = h / np.linalg.norm(h, axis=0)
+    a = np.radians(angle_deg)
+    hx = np.cos(a) * h[0] + np.sin(a) * h[1]
+    hy = -np.sin(a) * h[0] + np.cos(a) * h[1]
+    sx, sy = hx / h[2], hy / h[2]
+    return np.exp(-(sx**2 / alpha_x**2 + sy**2 / alpha_y**2)) / (np.pi * alpha_x * alpha_y * h[2] ** 4)
+
+
+def analytic_table(kind: str) -> BRDFTable:
+    """``isotropic``: diffuse + one round lobe; ``two_highlight``: two crossed anisotropic lobes."""
+
+    def fn(ti, pi, tv, pv):
+        diffuse = np.array([0.10, 0.08, 0.06]) / np.pi
+        if kind == "isotropic":
+            spec = 0.15 * _half_vector_lobe(ti, pi, tv, pv, 0.35, 0.35, 0.0)[..., None] * [1.0, 1.0, 1.0]
+        else:
+            lobe_a = _half_vector_lobe(ti, pi, tv, pv, 0.12, 0.55, 20.0)[..., None] * [0.12, 0.09, 0.05]
+            lobe_b = _half_vector_lobe(ti, pi, tv, pv, 0.55, 0.15, 20.0)[..., None] * [0.04, 0.07, 0.12]
+            spec = lobe_a + lobe_b
+        return diffuse + spec
+
+    return BRDFTable.from_function(fn, name=f"m900_{kind}01")
+
+
+@pytest.fixture(scope="session")
+def mi():
+    """Mitsuba in the project's variant (llvm_ad_rgb here) with ``utia`` registered."""
+    from brdfval.mitsuba_env import import_mitsuba
+
+    module = import_mitsuba()
+    if module.variant().startswith("scalar"):
+        pytest.skip("the plugin tests need a JIT variant (llvm_ad_rgb or cuda_ad_rgb)")
+    import brdfval_mitsuba
+
+    brdfval_mitsuba.register()
+    return module
+
+
+@pytest.fixture(scope="session")
+def iso_table() -> BRDFTable:
+    return analytic_table("isotropic")
+
+
+@pytest.fixture(scope="session")
+def aniso_table() -> BRDFTable:
+    return analytic_table("two_highlight")
