@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.files",
     "brdfval.cli.doctor",
     "brdfval.cli.database",
+    "brdfval.cli.render",
 )
 
 

@@ -1,0 +1,143 @@
+"""``brdfval render`` and ``brdfval render compare``: render BRDFs on the comparison scenes.
+
+``render`` writes one rendering (linear EXR and/or sRGB PNG); ``render compare`` writes the grid of
+Filip & Vavra 2014, Figures 8 and 9 (reference and candidates in columns, 10x absolute differences
+under them) with ``metrics.json`` (`brdfval.rendering.compare`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from brdfval.cli import add_command
+from brdfval.errors import BRDFValueError
+
+__all__ = ["register", "parse_candidate"]
+
+
+def _exposure(text: str) -> float | None:
+    if text == "auto":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"exposure must be 'auto' or a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"exposure must be positive, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def parse_candidate(text: str) -> tuple[str, str]:
+    """``NAME=FILE`` -> ``(NAME, FILE)``; a bare ``FILE`` is named after its stem."""
+    name, sep, path = text.partition("=")
+    if not sep:
+        return Path(text).stem, text
+    if not name or not path:
+        raise argparse.ArgumentTypeError(f"candidate must be NAME=FILE, got {text!r}")
+    return name, path
+
+
+def _label(source: str) -> str:
+    return Path(source).stem if os.path.exists(source) else source
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scene", default="sphere", help="sphere, cylinder or the path of an XML scene "
+                   "whose material has id=\"material\"")
+    p.add_argument("--spp", type=_positive, default=64, help="samples per pixel")
+    p.add_argument("--width", type=_positive, default=None, help="image width (None: the scene's)")
+    p.add_argument("--height", type=_positive, default=None, help="image height (None: the scene's)")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed (the same for every column)")
+    p.add_argument("--exposure", type=_exposure, default=None, metavar="auto|X",
+                   help="display exposure of the PNG (None = auto: from the (reference) rendering)")
+
+
+def _render(args: argparse.Namespace) -> int:
+    from brdfval.rendering.render import auto_exposure, render_brdf, write_image
+
+    if not args.brdf or not args.out:
+        raise BRDFValueError("brdfval render needs --brdf and --out (or use 'brdfval render compare')")
+    image = render_brdf(args.brdf, args.scene, spp=args.spp, width=args.width, height=args.height,
+                        seed=args.seed)
+    exposure = args.exposure if args.exposure is not None else auto_exposure(image)
+    attributes = {"brdfval_brdf": str(args.brdf), "brdfval_scene": str(args.scene),
+                  "brdfval_spp": str(args.spp), "brdfval_seed": str(args.seed)}
+    for path in write_image(image, args.out, exposure=exposure, attributes=attributes):
+        print(f"wrote {path}")
+    h, w, _ = image.shape
+    print(f"{w}x{h}, {args.spp} spp, seed {args.seed}, PNG exposure {exposure:.4g}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from brdfval.rendering.compare import compare_renderings
+
+    candidates: dict[str, str] = {}
+    for name, path in args.candidate:
+        if name in candidates:
+            raise BRDFValueError(f"candidate name {name!r} is given twice")
+        candidates[name] = path
+    reference_name = args.reference_name or _label(args.reference)
+    if reference_name in candidates:
+        reference_name = f"{reference_name} (reference)"
+    result = compare_renderings(
+        args.reference, candidates, scene=args.scene, spp=args.spp, out_dir=args.out,
+        width=args.width, height=args.height, seed=args.seed, exposure=args.exposure,
+        reference_name=reference_name, progress=not args.quiet,
+    )
+    files = result["files"]
+    print(f"wrote {files['grid_png']}, {files['grid_exr']}, {files['metrics']}")
+    if args.json:
+        print(json.dumps(result["metrics"], indent=2, default=str))
+        return 0
+    print(f"{'candidate':<24} {'PSNR [dB]':>10} {'CIEDE2000':>10} {'FLIP':>8}")
+    for name, m in result["metrics"].items():
+        print(f"{name:<24} {m['psnr_db']:>10.2f} {m['ciede2000']:>10.3f} {m['flip']:>8.4f}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = add_command(
+        subparsers, "render", "render a BRDF on the sphere or cylinder scene (EXR linear, PNG sRGB)",
+        "brdfval render --brdf m003_carpet01.bin --scene cylinder --spp 128 --out c.exr --out c.png",
+        description="Render a BRDF (file, or built-in database material) on a comparison scene: "
+        "sphere (paper Figures 8, 9) or cylinder (Figure 3). --out may be given more than once; "
+        ".exr keeps linear values, .png is tone-mapped with the sRGB encoding. "
+        "See also 'brdfval render compare --help'.",
+    )
+    p.add_argument("--brdf", help="BRDF file (.bin, .exr, .binary, .bsdf) or database material name")
+    p.add_argument("--out", action="append", metavar="IMG", help="image to write (.exr or .png), repeatable")
+    _add_common(p)
+    p.set_defaults(func=_render)
+
+    sub = p.add_subparsers(dest="render_command", metavar="SUBCOMMAND")
+    c = add_command(
+        sub, "compare", "render a reference and candidates with 10x difference images and metrics",
+        "brdfval render compare --reference m072_fabric107.bin --candidate tps=tps.bin "
+        "--candidate slices=slices.bin --scene sphere --spp 64 --out compare/",
+        description="Render the reference and each candidate with the same seed; write DIR/grid.png "
+        "(labelled), DIR/grid.exr (linear), DIR/metrics.json (image PSNR, mean CIEDE2000 and FLIP "
+        "of each candidate against the reference) and DIR/renders/*.exr.",
+    )
+    c.add_argument("--reference", required=True, help="reference BRDF file or database material name")
+    c.add_argument("--candidate", required=True, action="append", type=parse_candidate,
+                   metavar="NAME=FILE", help="candidate BRDF, repeatable")
+    c.add_argument("--reference-name", default=None, help="label of the reference (default: its file stem)")
+    c.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    c.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_common(c)
+    c.set_defaults(func=_compare)
