@@ -1,0 +1,86 @@
+"""``brdfval render``: real renders written as EXR (read back) and PNG; errors named."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from brdfval.cli import main
+from brdfval.data.formats import write_brdf
+from brdfval.data.formats.utia_exr import read_exr_image
+from brdfval.data.table import BRDFTable
+from brdfval.errors import BRDFValueError
+from brdfval.imaging import read_png
+from brdfval.rendering.render import auto_exposure, render_brdf, write_image
+
+
+def _table() -> BRDFTable:
+    def fn(ti, pi, tv, pv):
+        cos_h = np.cos(ti) * np.cos(tv) + np.sin(ti) * np.sin(tv) * np.cos(pi - pv - np.pi)
+        lobe = 2.0 * np.exp(-8.0 * (1.0 - cos_h))
+        return np.stack([0.2 + lobe, 0.1 + lobe, 0.05 + lobe], -1)
+
+    return BRDFTable.from_function(fn, name="m901_gloss01")
+
+
+@pytest.fixture(scope="module")
+def brdf_file(tmp_path_factory):
+    return write_brdf(_table(), tmp_path_factory.mktemp("brdf") / "m901_gloss01.bin")
+
+
+def test_render_writes_exr_and_png(brdf_file, tmp_path, capsys):
+    exr, png = tmp_path / "out" / "s.exr", tmp_path / "s.png"
+    code = main(["render", "--brdf", str(brdf_file), "--scene", "cylinder", "--spp", "8",
+                 "--width", "40", "--height", "24", "--seed", "5", "--out", str(exr), "--out", str(png)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert f"wrote {exr}" in out and f"wrote {png}" in out
+    image, header = read_exr_image(exr)
+    assert image.shape == (24, 40, 3) and image.dtype == np.float32
+    assert header["brdfval_spp"] == "8" and header["brdfval_scene"] == "cylinder"
+    # the file holds the linear rendering of the same BRDF, scene and seed
+    direct = render_brdf(brdf_file, "cylinder", spp=8, width=40, height=24, seed=5)
+    np.testing.assert_array_equal(image, direct)
+    assert image.max() > 0
+    pixels = read_png(png)
+    assert pixels.shape == (24, 40, 3) and pixels.max() > 100
+    # the PNG is the sRGB encoding of the EXR after the automatic exposure
+    from brdfval.imaging import encode_srgb
+
+    np.testing.assert_array_equal(pixels, encode_srgb(direct, auto_exposure(direct)))
+
+
+def test_render_fixed_exposure_png_only(brdf_file, tmp_path):
+    png = tmp_path / "dark.png"
+    assert main(["render", "--brdf", str(brdf_file), "--spp", "4", "--width", "16", "--height", "16",
+                 "--exposure", "1e-6", "--out", str(png)]) == 0
+    assert read_png(png).max() <= 1  # almost black at a tiny exposure
+    assert not (tmp_path / "dark.exr").exists()
+
+
+def test_render_errors_name_the_fault(brdf_file, tmp_path, capsys):
+    assert main(["render", "--brdf", str(tmp_path / "missing.bin"), "--spp", "1",
+                 "--out", str(tmp_path / "x.exr")]) == 1
+    assert "missing.bin" in capsys.readouterr().err
+    assert main(["render", "--brdf", str(brdf_file), "--spp", "1", "--width", "8", "--height", "8",
+                 "--out", str(tmp_path / "x.tiff")]) == 1
+    assert "x.tiff" in capsys.readouterr().err
+    assert main(["render", "--brdf", str(brdf_file), "--scene", "teapot", "--out",
+                 str(tmp_path / "x.exr")]) == 1
+    assert "teapot" in capsys.readouterr().err
+    assert main(["render", "--brdf", str(brdf_file)]) == 1
+    assert "--out" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["render", "--brdf", str(brdf_file), "--spp", "0", "--out", str(tmp_path / "x.exr")])
+
+
+def test_render_help_has_an_example(capsys):
+    with pytest.raises(SystemExit):
+        main(["render", "--help"])
+    text = capsys.readouterr().out
+    assert "example:" in text and "brdfval render --brdf" in text and "compare" in text
+
+
+def test_write_image_refuses_unknown_extension(tmp_path):
+    with pytest.raises(BRDFValueError, match=r"\.exr or \.png"):
+        write_image(np.zeros((2, 2, 3)), tmp_path / "a.jpg")
