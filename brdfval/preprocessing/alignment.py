@@ -34,6 +34,7 @@ those 48 values alone.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -65,9 +66,9 @@ N_SHIFTS = N_PHI // 2
 #: Elevation index of both directions of the alignment slice (60 degrees, as proposed1's slices).
 SLICE_THETA_INDEX = 4
 
-#: Offset of the alignment slice from the specular line, in azimuth steps (15 degrees): the slice
-#: runs parallel to the specular diagonal ``phi_v = phi_i + 180``, 2 steps beside it.
-SLICE_OFFSET_STEPS = 2
+#: Offset of the alignment slice from the specular line, in azimuth steps (60 degrees): the slice
+#: runs parallel to the specular diagonal ``phi_v = phi_i + 180``, 8 steps beside it.
+SLICE_OFFSET_STEPS = 8
 
 #: Subspaces ``(theta_i_index, theta_v_index)`` compared by `estimate_shift` by default.
 FULL_TABLE_SUBSPACES: tuple[tuple[int, int], ...] = ((3, 3), (4, 4), (5, 5))
@@ -78,22 +79,25 @@ def alignment_slice_positions() -> NDArray:
 
     The slice perpendicular to the anisotropic highlights (Section 7, the axial slice of Fig. 2-c):
     both elevations 60 degrees (`SLICE_THETA_INDEX`), ``phi_i = 7.5 k`` for ``k = 0..47`` and
-    ``phi_v = phi_i + 180 + 15`` degrees (`SLICE_OFFSET_STEPS`). It is what a gonioreflectometer
+    ``phi_v = phi_i + 180 + 60`` degrees (`SLICE_OFFSET_STEPS`). It is what a gonioreflectometer
     records by one full turn of the specimen with light and camera fixed, and a rotation of the
     specimen by ``s`` steps shifts it circularly by ``s``: row ``k`` of the rotated table's slice
     is row ``k - s`` of the original's.
 
     Why beside the specular line and not on it: on the specular line at equal elevations the half
     vector is the normal, so microfacet and fibre lobes are the same for every azimuth and the
-    line carries no rotation information; 15 degrees beside it the width of the specular lobe,
-    which varies with the anisotropy axis, is sampled (measured in ``benchmarks/RESULTS.md``).
+    line carries no rotation information. A parallel slice crosses every anisotropic
+    (anti-diagonal) highlight band and the flanks of the anisotropic specular lobe; on the
+    built-in database (strongly anisotropic materials, three seeds, with noise) offsets of 6 to 12
+    steps recovered the rotation best, 8 steps (60 degrees) the most reliably (measured in
+    ``benchmarks/RESULTS.md``, "Preprocessing: alignment").
     Off the specular line the 48 positions are also 48 distinct reciprocal samples (on it, ``k``
     and ``k + 24`` would be the same sample).
 
     Returns
     -------
     ndarray of int64, shape (48, 4)
-        Row ``k`` is ``(4, k, 4, (k + 26) % 48)``. Every sampling method imports this function
+        Row ``k`` is ``(4, k, 4, (k + 32) % 48)``. Every sampling method imports this function
         rather than restating the slice.
     """
     k = np.arange(N_PHI, dtype=np.int64)
@@ -245,20 +249,19 @@ def align(table: BRDFTable, template: BRDFTable | None = None,
     return aligned, s
 
 
-def default_template() -> BRDFTable:
-    """The built-in database's alignment template (``DEFAULT_ALIGNMENT_TEMPLATE``).
+@functools.lru_cache(maxsize=4)
+def default_template(seed: int = 0) -> BRDFTable:
+    """The built-in database's alignment template, in its own frame (rotation 0).
 
-    A shiny anisotropic material with distinct specular and anisotropic highlights, as the
-    paper's fabric111 (Section 5).
+    ``DEFAULT_ALIGNMENT_TEMPLATE`` (``m076_fabric111``): a shiny, strongly anisotropic fabric with
+    distinct specular and anisotropic highlights, the role of fabric111 in Section 5. It is
+    synthesised unrotated, so a table aligned to it has its main thread direction along
+    ``phi = 0`` and `estimate_shift` returns the query's own rotation (modulo 180 degrees).
+    The returned table is cached: do not modify it in place.
     """
-    from brdfval.data import database
+    from brdfval.data.database import DEFAULT_ALIGNMENT_TEMPLATE, synthesize_material
 
-    template = database.DEFAULT_ALIGNMENT_TEMPLATE
-    if isinstance(template, BRDFTable):
-        return template
-    if callable(template):
-        return template()
-    return database.synthesize_material(template)
+    return synthesize_material(DEFAULT_ALIGNMENT_TEMPLATE, seed=seed, rotation_deg=0.0)
 
 
 def shift_distance(a: ArrayLike, b: ArrayLike, period: int = N_SHIFTS) -> NDArray:
