@@ -18,6 +18,14 @@ from brdfval.data.database.catalogue import (
     material_spec,
     material_specs,
 )
+from brdfval.data.database.store import (
+    INDEX_FILE,
+    Database,
+    build_database,
+    default_database_path,
+    load_database,
+    read_index,
+)
 from brdfval.data.database.synth import synthesize_material, synthesize_spec
 
 __all__ = [
@@ -34,4 +42,10 @@ __all__ = [
     "synthesize_spec",
     "anisotropy_index",
     "isotropic_part",
+    "Database",
+    "build_database",
+    "load_database",
+    "default_database_path",
+    "read_index",
+    "INDEX_FILE",
 ]
