@@ -1,0 +1,206 @@
+"""*lin.comb.*: a fixed sample set and reconstruction as a linear combination of database BRDFs.
+
+After Matusik et al. 2003 ("Efficient isotropic BRDF measurement"), as Filip & Vavra 2014 use it
+for comparison (Section 8): an unknown BRDF is assumed to be a linear combination of the
+database materials; it is measured at a fixed set of samples chosen on the database so that the
+linear system is well conditioned, and reconstructed everywhere from the combination weights.
+
+Sample set (`lincomb_sample_ids`). Let ``c_j`` be the column of the database matrix at
+reciprocal sample ``j`` (aligned luminance of every basis material, each material normalised to
+unit RMS). Samples are added greedily, each time the one that most increases
+``log det(eps I + sum_selected c c^T)`` (a D-optimal design: the one with the largest leverage
+``c_j^T M^-1 c_j``), which keeps the smallest singular values of the restricted matrix away
+from zero. ``M^-1`` and all leverages are updated by Sherman-Morrison after every pick, so a pick
+costs one pass over the matrix (``O(N n_s)``). The 48 alignment samples are taken first (Section
+8: lin.comb. allocates them for alignment as the template methods do). The paper's search took
+a day for 33 iterations of its optimisation; see ``benchmarks/bench_methods.py``.
+
+Reconstruction (`lincomb_reconstruct`). For each RGB channel, ridge (Tikhonov) least squares
+``w = argmin |A w - y|^2 + lambda |w|^2`` over the basis materials' aligned values ``A`` at the
+measured samples, with ``lambda`` chosen per channel by generalised cross-validation (GCV) on the
+query's own samples over a logarithmic grid (one SVD of ``A``); the table is then ``sum_i w_i
+B_i``, negative values clamped to 0, rotated back to the query's frame.
+
+Leave-one-out: both the sample set and the basis exclude the query (``exclude``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions, reciprocal_sample_id
+from brdfval.data.table import BRDFTable
+from brdfval.errors import BRDFValueError
+from brdfval.reconstruction import assemble_table
+from brdfval.sampling.measurement import Steps, make_result, rotate_positions
+from brdfval.sampling.templates import TemplateLibrary
+
+__all__ = ["lincomb_sample_ids", "lincomb_positions", "lincomb_steps", "lincomb_reconstruct",
+           "ridge_gcv", "RIDGE_GRID"]
+
+_RP = reciprocal_positions()
+
+#: Ridge strengths tried by GCV, relative to the mean squared singular value of the system.
+RIDGE_GRID = np.logspace(-9, 0, 19)
+
+
+def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), eps: float = 1e-6) -> NDArray:
+    """Greedy D-optimal choice of ``count`` columns of ``matrix`` (see the module docstring).
+
+    Parameters
+    ----------
+    matrix
+        ``(N, n_s)`` database matrix (materials by reciprocal samples).
+    count
+        Total number of ids returned, ``initial`` included.
+    initial
+        Ids taken first, unconditionally.
+    eps
+        Ridge of the information matrix, relative to its mean diagonal.
+
+    Returns
+    -------
+    ndarray
+        ``(count,)`` distinct ids, ``initial`` first, then in order of choice.
+    """
+    X = np.asarray(matrix, dtype=np.float64)
+    X = X / np.maximum(np.sqrt(np.mean(X**2, axis=1, keepdims=True)), 1e-300)
+    n_mat, n = X.shape
+    initial = [int(i) for i in np.asarray(initial, dtype=np.int64).ravel()]
+    count = int(count)
+    if count > n or count < len(initial):
+        raise BRDFValueError(f"cannot choose {count} of {n} samples with {len(initial)} fixed ones")
+    scale = float(np.mean(np.sum(X**2, axis=0))) or 1.0
+    minv = np.eye(n_mat) / (eps * scale)
+    lev = np.sum(X**2, axis=0) / (eps * scale)
+    chosen = np.zeros(n, dtype=bool)
+    order: list[int] = []
+
+    def take(j: int) -> None:
+        nonlocal minv, lev
+        c = X[:, j]
+        u = minv @ c
+        denom = 1.0 + float(c @ u)
+        minv -= np.outer(u, u) / denom
+        proj = u @ X
+        lev -= proj**2 / denom
+        chosen[j] = True
+        order.append(j)
+
+    for j in initial:
+        if not chosen[j]:
+            take(j)
+    while len(order) < count:
+        score = np.where(chosen, -np.inf, lev)
+        take(int(np.argmax(score)))
+    return np.asarray(order, dtype=np.int64)
+
+
+def lincomb_positions(library: TemplateLibrary, count: int, exclude: str | list[str] | None = None,
+                      initial_positions: ArrayLike | None = None) -> NDArray:
+    """The lin.comb. sample set of ``count`` samples in the aligned frame, ``(count, 4)``.
+
+    ``initial_positions`` (aligned frame) are included first; by default the 48 alignment samples.
+    """
+    from brdfval.preprocessing.alignment import alignment_slice_positions
+
+    if initial_positions is None:
+        initial_positions = alignment_slice_positions()
+    keep = ~library.exclude_mask(exclude)
+    init = np.unique(reciprocal_sample_id(initial_positions), return_index=True)
+    init_ids = reciprocal_sample_id(initial_positions)[np.sort(init[1])]
+    ids = lincomb_sample_ids(library.luminance[keep], count, init_ids)
+    return _RP[ids]
+
+
+def ridge_gcv(A: NDArray, y: NDArray, grid: NDArray = RIDGE_GRID) -> tuple[NDArray, NDArray]:
+    """Ridge solutions per column of ``y`` with the strength chosen by GCV.
+
+    Parameters
+    ----------
+    A
+        ``(m, k)`` system matrix.
+    y
+        ``(m, C)`` right-hand sides.
+    grid
+        Candidate strengths relative to the mean squared singular value of ``A``.
+
+    Returns
+    -------
+    (weights ``(k, C)``, lambdas ``(C,)``)
+    """
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    m = A.shape[0]
+    lam = np.asarray(grid) * float(np.mean(s**2))
+    uty = U.T @ y  # (r, C)
+    resid_out = np.sum(y**2, axis=0) - np.sum(uty**2, axis=0)  # part of y outside range(A)
+    f = s[None, :] ** 2 / (s[None, :] ** 2 + lam[:, None])  # (G, r) filter factors
+    resid = np.maximum(resid_out[None, :], 0.0) + np.einsum("gr,rc->gc", (1.0 - f) ** 2, uty**2)
+    dof = m - f.sum(axis=1)
+    gcv = m * resid / np.maximum(dof, 1e-12)[:, None] ** 2
+    best = np.argmin(gcv, axis=0)  # (C,)
+    weights = np.empty((A.shape[1], y.shape[1]))
+    for c in range(y.shape[1]):
+        d = s / (s**2 + lam[best[c]])
+        weights[:, c] = Vt.T @ (d * uty[:, c])
+    return weights, lam[best]
+
+
+def lincomb_steps(library: TemplateLibrary, count: int, exclude: str | list[str] | None = None) -> Steps:
+    """lin.comb. sampling as a step generator: the alignment slice, then the fixed sample set.
+
+    The set is chosen in the aligned frame on the database without ``exclude`` and measured on the
+    query rotated by the shift estimated from its alignment slice.
+    """
+    from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
+
+    align_q = np.asarray(alignment_slice_positions(), dtype=np.int64)
+    v_align = yield align_q
+    shift = estimate_shift_from_slice(v_align, library.template_slice)
+    align_al = rotate_positions(align_q, -shift)
+    pos_al = lincomb_positions(library, count, exclude, initial_positions=align_al)
+    rest_q = rotate_positions(pos_al[len(align_al):], shift)
+    v_rest = yield rest_q
+    return make_result(
+        np.concatenate([align_q, rest_q]), np.concatenate([v_align, v_rest]), method="lincomb",
+        source_material="database",
+        parameters={
+            "alignment_shift": int(shift),
+            "excluded": sorted([exclude] if isinstance(exclude, str) else list(exclude or [])),
+            "basis": int((~library.exclude_mask(exclude)).sum()),
+        },
+    )
+
+
+def lincomb_reconstruct(library: TemplateLibrary, positions: ArrayLike, values: ArrayLike, shift: int,
+                        exclude: str | list[str] | None = None, name: str = "lincomb") -> BRDFTable:
+    """The query reconstructed as a ridge linear combination of the basis (module docstring).
+
+    Parameters
+    ----------
+    library
+        The aligned database; materials in ``exclude`` are left out of the basis.
+    positions, values
+        Query-frame positions ``(m, 4)`` and their measured RGB ``(m, 3)``.
+    shift
+        The query's alignment shift (the pattern's ``alignment_shift``).
+    """
+    keep = ~library.exclude_mask(exclude)
+    if not keep.any():
+        raise BRDFValueError("lin.comb. has no basis material left after the exclusion")
+    ids = reciprocal_sample_id(rotate_positions(positions, -int(shift)))
+    y = np.asarray(values, dtype=np.float64).reshape(-1, 3)
+    basis = library.samples[keep]  # (k, n_s, 3)
+    out = np.empty((N_RECIPROCAL_SAMPLES, 3))
+    lambdas = []
+    for c in range(3):
+        A = basis[:, ids, c].T
+        w, lam = ridge_gcv(A, y[:, c : c + 1])
+        out[:, c] = basis[:, :, c].T @ w[:, 0]
+        lambdas.append(float(lam[0]))
+    out = np.maximum(out, 0.0)
+    aligned = BRDFTable(assemble_table(out), name=name)
+    table = aligned.rotated(int(shift))
+    table.metadata.update({"lincomb_lambdas": lambdas, "basis": int(keep.sum())})
+    return table

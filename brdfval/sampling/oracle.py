@@ -1,0 +1,68 @@
+"""The *oracle* bound of the template methods (Filip & Vavra 2014, Section 8, "Discussion").
+
+"We also tested hard limits of the template-based methods by evaluation of all sampling patterns
+for reconstruction of the query material's BRDF and selecting the one with the lowest error."
+The oracle knows the query's full table: for every candidate database material it builds the
+pattern *proposed1* would measure had it chosen that material (same 90 initial samples, same
+budget rule, `brdfval.sampling.templates.compose_budget`), reconstructs the query from it and keeps
+the best PSNR. The gap oracle - proposed1 measures how much a better choice of template could gain
+(the paper: about 1 dB).
+
+``candidates`` limits the search to the nearest materials by proposed1's matching distance (each
+candidate costs one full reconstruction); ``None`` searches every material, as the paper did.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brdfval.data.table import BRDFTable
+from brdfval.experiments.metrics import psnr
+from brdfval.reconstruction import reconstruct
+from brdfval.sampling.measurement import SamplingResult, make_result, rotate_positions
+from brdfval.sampling.proposed1 import choose_template, initial_positions
+from brdfval.sampling.templates import TemplateLibrary, compose_budget
+
+__all__ = ["oracle_pattern"]
+
+
+def oracle_pattern(
+    query: BRDFTable, library: TemplateLibrary, count: int, exclude: str | list[str] | None = None,
+    candidates: int | None = None,
+) -> SamplingResult:
+    """The best database pattern for ``query`` (the oracle; see the module docstring).
+
+    Returns
+    -------
+    SamplingResult
+        Pattern ``method="oracle"``; ``source_material`` the best template; ``info["psnr"]`` the
+        PSNR of every candidate tried.
+    """
+    from brdfval.preprocessing.alignment import estimate_shift_from_slice
+
+    align_q, match_al = initial_positions()
+    shift = estimate_shift_from_slice(query.at(align_q), library.template_slice)
+    match_q = rotate_positions(match_al, shift)
+    initial_q = np.concatenate([align_q, match_q])
+    initial_al = rotate_positions(initial_q, -shift)
+    _, dist = choose_template(library, initial_al, query.at(initial_q), exclude)
+    order = [int(i) for i in np.argsort(dist, kind="stable") if np.isfinite(dist[i])]
+    if candidates is not None:
+        order = order[: max(1, int(candidates))]
+    best = (-np.inf, None, None)
+    scores: dict[str, float] = {}
+    for i in order:
+        full_al = compose_budget(initial_al, library.template_positions(i, count), count)
+        full_q = rotate_positions(full_al, shift)
+        score = psnr(query, reconstruct(full_q, query.at(full_q)))
+        scores[library.names[i]] = round(float(score), 4)
+        if score > best[0]:
+            best = (score, i, full_q)
+    _, i, full_q = best
+    return make_result(
+        full_q, query.at(full_q), method="oracle", source_material=library.names[i],
+        parameters={"template": library.names[i], "alignment_shift": int(shift),
+                    "candidates": len(order), "initial": int(len(initial_q)),
+                    "excluded": sorted([exclude] if isinstance(exclude, str) else list(exclude or []))},
+        info={"psnr": scores, "proposed1_choice": library.names[order[0]]},
+    )
