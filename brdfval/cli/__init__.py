@@ -21,6 +21,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.files",
     "brdfval.cli.doctor",
     "brdfval.cli.database",
+    "brdfval.cli.show",
+    "brdfval.cli.main_job",
     "brdfval.cli.render",
 )
 
