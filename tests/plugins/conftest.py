@@ -59,3 +59,50 @@ def iso_table() -> BRDFTable:
 @pytest.fixture(scope="session")
 def aniso_table() -> BRDFTable:
     return analytic_table("two_highlight")
+
+
+@pytest.fixture(scope="session")
+def render_sphere(mi):
+    """``render(bsdf_entry, environment=False, spp=16, res=32) -> (res, res, 3)`` of a lit sphere.
+
+    Without environment: a directional light and the ``direct`` integrator with emitter
+    sampling only, so that with the same seed the only difference between two BSDFs is the
+    BRDF (no Monte Carlo noise from BSDF sampling). With environment: a uniform environment,
+    path tracing (BSDF sampling and MIS), the pole up so that the tangent is horizontal.
+    """
+
+    def render(bsdf: dict, environment: bool = False, spp: int = 16, res: int = 32, seed: int = 1):
+        if environment:
+            integrator = {"type": "path", "max_depth": 2}
+            light = {"type": "constant", "radiance": 1.0}
+        else:
+            integrator = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
+            light = {"type": "directional", "direction": [0.5, -0.5, -1.0], "irradiance": 3.0}
+        scene = mi.load_dict({
+            "type": "scene",
+            "integrator": integrator,
+            "sensor": {
+                "type": "perspective", "fov": 30,
+                "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 4.2], target=[0, 0, 0],
+                                                           up=[0, 1, 0]),
+                "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+                "sampler": {"type": "independent", "sample_count": spp},
+            },
+            "sphere": {"type": "sphere", "bsdf": bsdf,
+                       "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], -90)},
+            "light": light,
+        })
+        return np.array(mi.render(scene, seed=seed), dtype=np.float64)
+
+    return render
+
+
+def relative_l1(reference: np.ndarray, image: np.ndarray) -> float:
+    """``sum |a - b| / sum |a|`` over all pixels and channels."""
+    return float(np.abs(reference - image).sum() / np.abs(reference).sum())
+
+
+@pytest.fixture(scope="session")
+def rel_l1():
+    """The image distance used by the render comparisons (relative L1)."""
+    return relative_l1
