@@ -55,8 +55,9 @@ def _label(source: str) -> str:
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default="sphere", help="sphere, cylinder or the path of an XML scene "
-                   "whose material has id=\"material\"")
+    p.add_argument("--scene", default="sphere",
+                   help="sphere, sphere_sky, cylinder or the path of an XML scene whose material "
+                   "has id=\"material\"")
     p.add_argument("--spp", type=_positive, default=64, help="samples per pixel")
     p.add_argument("--width", type=_positive, default=None, help="image width (None: the scene's)")
     p.add_argument("--height", type=_positive, default=None, help="image height (None: the scene's)")
@@ -114,8 +115,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         subparsers, "render", "render a BRDF on the sphere or cylinder scene (EXR linear, PNG sRGB)",
         "brdfval render --brdf m003_carpet01.bin --scene cylinder --spp 128 --out c.exr --out c.png",
         description="Render a BRDF (file, or built-in database material) on a comparison scene: "
-        "sphere (paper Figures 8, 9) or cylinder (Figure 3). --out may be given more than once; "
-        ".exr keeps linear values, .png is tone-mapped with the sRGB encoding. "
+        "sphere or sphere_sky (paper Figures 8, 9) or cylinder (Figure 3). --out may be given more than "
+        "once; .exr keeps linear values, .png is tone-mapped with the sRGB encoding. "
         "See also 'brdfval render compare --help'.",
     )
     p.add_argument("--brdf", help="BRDF file (.bin, .exr, .binary, .bsdf) or database material name")

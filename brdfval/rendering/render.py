@@ -118,8 +118,8 @@ def render_brdf(
     table_or_path
         A `BRDFTable`, a BRDF file, a database material name, a ``mitsuba.BSDF`` or a plugin dict.
     scene
-        ``"sphere"`` (Figures 8 and 9), ``"cylinder"`` (Figure 3) or an XML scene path whose
-        material has ``id="material"``.
+        ``"sphere"`` or ``"sphere_sky"`` (Figures 8 and 9), ``"cylinder"`` (Figure 3) or an XML
+        scene path whose material has ``id="material"``.
     spp
         Samples per pixel.
     width, height

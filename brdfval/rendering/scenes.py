@@ -3,9 +3,10 @@
 The XML files are the one source of truth for the geometry, camera and lights of the renderings
 that compare a BRDF with its reconstruction (Filip & Vavra 2014, Section 8, Figures 8 and 9: a
 sphere under an environment plus a light; Section 4, Figure 3: a cylinder lit from above the
-camera). Each scene names its material ``<bsdf type="utia" id="material">`` with the file given by
-the ``$brdf`` parameter, so ``mitsuba.load_file("scenes/sphere.xml", brdf="m.bin")`` works after
-``import brdfval_mitsuba``.
+camera; ``sphere_sky`` is the sphere under Mitsuba's analytic sun and sky instead of a uniform
+environment and a directional light). Each scene names its material
+``<bsdf type="utia" id="material">`` with the file given by the ``$brdf`` parameter, so
+``mitsuba.load_file("scenes/sphere.xml", brdf="m.bin")`` works after ``import brdfval_mitsuba``.
 
 `load_scene` reads the same XML with Mitsuba's own parser (``mitsuba.parser``) and, before the
 objects are built, replaces the material by a BSDF object made in memory (a reconstruction that
@@ -36,14 +37,14 @@ __all__ = [
 SCENES_DIR: Path = Path(os.environ.get("BRDFVAL_SCENES", Path(__file__).resolve().parents[2] / "scenes"))
 
 #: Names of the bundled scenes, each ``SCENES_DIR / f"{name}.xml"``.
-SCENE_NAMES: tuple[str, ...] = ("sphere", "cylinder")
+SCENE_NAMES: tuple[str, ...] = ("sphere", "sphere_sky", "cylinder")
 
 #: The ``id`` of the BSDF that `load_scene` replaces.
 MATERIAL_ID = "material"
 
 
 def scene_path(scene: str | os.PathLike[str]) -> Path:
-    """The XML file of a bundled scene name (``"sphere"``, ``"cylinder"``) or of a path.
+    """The XML file of a bundled scene name (`SCENE_NAMES`) or of a path.
 
     Raises
     ------

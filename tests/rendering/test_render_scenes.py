@@ -166,6 +166,13 @@ def test_cylinder_highlight_just_above_the_middle():
     assert abs(got[0] - row) < 1.5 and abs(got[1] - col) < 2.0, (got, (row, col))
 
 
+def test_sky_sphere_renders_lit_from_the_same_side():
+    image = render_brdf(SHARP, "sphere_sky", spp=16, width=48, height=48, seed=1)
+    assert image[0, 0].sum() == 0 and image[24, 24].sum() > 0
+    row, col = bright_centroid(image)
+    assert abs(row - 18.3) < 2.5 and abs(col - 18.3) < 2.5  # the sun sits where sphere.xml's light is
+
+
 def _elongation(image: np.ndarray) -> float:
     """Vertical over horizontal extent of the highlight (second moments of the bright pixels)."""
     lum = image.mean(axis=-1)
