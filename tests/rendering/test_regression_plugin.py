@@ -1,0 +1,203 @@
+"""The image-regression pytest plugin: real Mitsuba renders, real EXR references, run through pytester."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from brdfval.data.formats.utia_exr import read_exr_image
+from brdfval.mitsuba_env import import_mitsuba
+from brdfval.rendering.regression import (
+    REFERENCE_SEED_OFFSET,
+    ImageStatistics,
+    image_statistics,
+    read_reference,
+    sidak_level,
+    welch_test,
+    write_reference,
+)
+
+pytest_plugins = ["pytester"]
+
+# pytester's in-process runs drop modules first imported inside them; drjit's native extension
+# cannot be imported twice in one process, so Mitsuba is imported here, outside those runs.
+import_mitsuba()
+
+USER_TEST = '''
+from brdfval.mitsuba_env import import_mitsuba
+
+mi = import_mitsuba()
+
+
+def sphere_scene(albedo):
+    T = mi.ScalarTransform4f
+    return {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": 3},
+        "sensor": {"type": "perspective", "fov": 35,
+                   "to_world": T().look_at(origin=[0, 1, 4], target=[0, 0, 0], up=[0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 32, "height": 32},
+                   "sampler": {"type": "independent"}},
+        "sphere": {"type": "sphere",
+                   "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": albedo}}},
+        "floor": {"type": "rectangle", "bsdf": {"type": "diffuse"},
+                  "to_world": T().translate([0, -1, 0]).rotate([1, 0, 0], -90).scale(3)},
+        "sky": {"type": "constant", "radiance": {"type": "rgb", "value": 0.5}},
+        "sun": {"type": "directional", "direction": [0.5, -1, -0.5], "irradiance": 2.0},
+    }
+
+
+def test_sphere(image_regression):
+    image_regression.check_scene(sphere_scene(ALBEDO), name="sphere", spp=16, renders=8)
+'''
+
+
+def user_file(pytester, albedo):
+    return pytester.makepyfile(test_user=USER_TEST.replace("ALBEDO", repr(albedo)))
+
+
+def test_regen_writes_references_then_a_new_seed_passes(pytester):
+    user_file(pytester, 0.5)
+    result = pytester.runpytest("--regen-references")
+    result.assert_outcomes(passed=1)
+    result.stdout.fnmatch_lines(["*image regression: references written*",
+                                 "*sphere.exr (16 renderings, spp 16)*"])
+    mean, header = read_exr_image(pytester.path / "references" / "sphere.exr")
+    variance, _ = read_exr_image(pytester.path / "references" / "sphere_var.exr")
+    assert mean.shape == variance.shape == (32, 32, 3)
+    meta = json.loads(header["brdfval_regression"])
+    assert meta["count"] == 16 and meta["spp"] == 16 and min(meta["seeds"]) >= REFERENCE_SEED_OFFSET
+    assert "llvm" in meta["mitsuba"] or "scalar" in meta["mitsuba"] or "cuda" in meta["mitsuba"]
+    assert 0.05 < mean.mean() < 5 and variance.max() > 0 and np.all(variance >= 0)
+    # candidate seeds 0..7, never the reference's own samples: passes without regenerating
+    written = (pytester.path / "references" / "sphere.exr").read_bytes()
+    result = pytester.runpytest()
+    result.assert_outcomes(passed=1)
+    assert "references written" not in result.stdout.str()
+    assert (pytester.path / "references" / "sphere.exr").read_bytes() == written
+
+
+def test_changed_scene_fails_and_writes_the_three_images(pytester, tmp_path):
+    user_file(pytester, 0.5)
+    pytester.runpytest("--regen-references").assert_outcomes(passed=1)
+    before = (pytester.path / "references" / "sphere.exr").read_bytes()
+    user_file(pytester, 0.6)
+    out = tmp_path / "failures"
+    result = pytester.runpytest(f"--image-regression-output={out}")
+    result.assert_outcomes(failed=1)
+    text = result.stdout.str()
+    assert "differs from its reference beyond Monte Carlo noise" in text
+    folder = out / "test_user.py_test_sphere"
+    assert str(folder) in text.replace("\n", "")
+    names = {p.name for p in folder.iterdir()}
+    for label in ("reference", "result", "difference"):
+        assert {f"sphere_{label}.exr", f"sphere_{label}.png"} <= names
+    assert "sphere_rejected.png" in names
+    ref, _ = read_exr_image(folder / "sphere_reference.exr")
+    res, _ = read_exr_image(folder / "sphere_result.exr")
+    diff, _ = read_exr_image(folder / "sphere_difference.exr")
+    np.testing.assert_allclose(diff, np.abs(res - ref), atol=1e-6)
+    assert res.mean() > ref.mean()  # the brighter sphere
+    # a failure never touches the reference
+    assert (pytester.path / "references" / "sphere.exr").read_bytes() == before
+
+
+def test_missing_reference_fails_with_a_hint(pytester):
+    user_file(pytester, 0.5)
+    result = pytester.runpytest()
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*no reference image*sphere.exr*--regen-references*"])
+
+
+IMAGES_TEST = '''
+import json
+from pathlib import Path
+
+import numpy as np
+
+PARAMS = json.loads(Path(__file__).with_name("params.json").read_text())
+
+
+def renders(n, seed):
+    rng = np.random.default_rng(seed)
+    return 0.5 + PARAMS["shift"] + 0.05 * rng.standard_normal((n, 16, 16, 3))
+
+
+def test_stack(image_regression):
+    image_regression.check_images(renders(6, PARAMS["seed"]), name="stack")
+
+
+def test_single(image_regression):
+    images = renders(8, PARAMS["seed"]) if PARAMS["regen"] else renders(1, PARAMS["seed"])[0]
+    image_regression.check_images(images, name="single")
+'''
+
+
+def test_already_rendered_images(pytester):
+    pytester.makepyfile(test_images=IMAGES_TEST)
+    params = pytester.path / "params.json"
+    params.write_text(json.dumps({"shift": 0.0, "seed": 1, "regen": True}))
+    pytester.runpytest("--regen-references").assert_outcomes(passed=2)
+    params.write_text(json.dumps({"shift": 0.0, "seed": 2, "regen": False}))
+    pytester.runpytest().assert_outcomes(passed=2)
+    params.write_text(json.dumps({"shift": 0.2, "seed": 3, "regen": False}))
+    pytester.runpytest().assert_outcomes(failed=2)
+    # a single image cannot become a reference: it has no variance
+    params.write_text(json.dumps({"shift": 0.0, "seed": 4, "regen": False}))
+    result = pytester.runpytest("--regen-references", "-k", "single")
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*needs at least 2 independent renderings*"])
+
+
+def synthetic(mean, sigma, n, rng):
+    return image_statistics(mean + sigma * rng.standard_normal((n, *mean.shape)))
+
+
+def test_welch_test_holds_its_significance_level():
+    """Correct candidates fail about `significance` of the time; real differences are caught."""
+    rng = np.random.default_rng(11)
+    mean = rng.uniform(0.1, 2.0, (24, 24, 3))
+    sigma = 0.3 * mean
+    trials, failures = 300, 0
+    for _ in range(trials):
+        ref, cand = synthetic(mean, sigma, 12, rng), synthetic(mean, sigma, 6, rng)
+        failures += not welch_test(cand, ref, significance=0.05).passed
+    assert failures <= 30  # expected 15 (5 % of 300); 30 is far in the tail
+    singles = sum(not welch_test(image_statistics(mean + sigma * rng.standard_normal(mean.shape)),
+                                 synthetic(mean, sigma, 12, rng), significance=0.05).passed
+                  for _ in range(trials))
+    assert singles <= 30
+    ref, cand = synthetic(mean, sigma, 12, rng), synthetic(mean, sigma, 6, rng)
+    shifted = ImageStatistics(cand.mean.copy(), cand.variance, cand.count)
+    shifted.mean[10, 10, 1] += 8.0 * sigma[10, 10, 1]
+    outcome = welch_test(shifted, ref)
+    assert not outcome.passed and outcome.worst == (10, 10, 1) and outcome.n_rejected == 1
+    assert sidak_level(0.01, 1) == pytest.approx(0.01)
+    assert sidak_level(0.01, 1728) == pytest.approx(1 - 0.99 ** (1 / 1728))
+
+
+def test_noise_free_pixels_are_compared_to_float_precision():
+    flat = np.full((4, 4, 3), 0.25)
+    ref = ImageStatistics(flat, np.zeros_like(flat), 4)
+    assert welch_test(ImageStatistics(flat * (1 + 1e-6), np.zeros_like(flat), 4), ref).passed
+    changed = flat.copy()
+    changed[2, 3, 0] = 0.2501
+    outcome = welch_test(ImageStatistics(changed, np.zeros_like(flat), 4), ref)
+    assert not outcome.passed and outcome.worst == (2, 3, 0)
+    nan = flat.copy()
+    nan[0, 0, 2] = np.nan
+    assert not welch_test(ImageStatistics(nan, np.zeros_like(flat), 4), ref).passed
+
+
+def test_reference_files_round_trip(tmp_path):
+    rng = np.random.default_rng(2)
+    stats = image_statistics(rng.random((5, 8, 6, 3)), spp=32, seeds=[1, 2, 3, 4, 5])
+    write_reference(stats, tmp_path, "thing")
+    back = read_reference(tmp_path, "thing")
+    assert back.count == 5 and back.spp == 32 and back.seeds == [1, 2, 3, 4, 5]
+    np.testing.assert_allclose(back.mean, stats.mean, rtol=1e-6)
+    np.testing.assert_allclose(back.variance, stats.variance, rtol=1e-6)
+    with pytest.raises(FileNotFoundError):
+        read_reference(tmp_path, "other")
