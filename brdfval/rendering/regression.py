@@ -390,14 +390,18 @@ class ImageRegression:
         seed: int = 0,
         reference_renders: int | None = None,
         sensor: int = 0,
+        reference_scene: Any = None,
         **test_options: Any,
     ) -> RegressionOutcome:
         """Render ``scene`` ``renders`` times and compare with the stored reference ``name``.
 
         Under ``--regen-references`` the reference is first rendered with ``reference_renders``
-        (default ``2 * renders``) renderings at seeds from `REFERENCE_SEED_OFFSET` and written.
+        (default ``2 * renders``) renderings at seeds from `REFERENCE_SEED_OFFSET` and written,
+        from ``reference_scene`` where given (for example the same scene with a built-in BSDF that
+        the candidate must reproduce), else from ``scene``.
         ``test_options`` go to `welch_test` (``rtol``, ``atol``, ``max_rejected_fraction``).
-        Fails the test (``pytest.fail``) with the folder of the failure images.
+        Fails the test (``pytest.fail``) with the folder of the failure images; returns the
+        `RegressionOutcome` when it passes.
         """
         from brdfval.mitsuba_env import import_mitsuba
 
@@ -405,9 +409,11 @@ class ImageRegression:
         name = self._name(name)
         scene = _load_scene(mi, scene)
         if self.regen:
-            ref = render_statistics(scene, spp=spp, renders=reference_renders or 2 * renders,
+            source = scene if reference_scene is None else _load_scene(mi, reference_scene)
+            ref = render_statistics(source, spp=spp, renders=reference_renders or 2 * renders,
                                     seed=REFERENCE_SEED_OFFSET + seed, sensor=sensor)
-            self._write(ref, name, {"mitsuba": f"{mi.__version__} {mi.variant()}"})
+            self._write(ref, name, {"mitsuba": f"{mi.__version__} {mi.variant()}",
+                                    "reference_scene": "separate" if reference_scene is not None else "same"})
         candidate = render_statistics(scene, spp=spp, renders=renders, seed=seed, sensor=sensor)
         return self._compare(candidate, name, **test_options)
 
