@@ -84,3 +84,12 @@ def test_render_help_has_an_example(capsys):
 def test_write_image_refuses_unknown_extension(tmp_path):
     with pytest.raises(BRDFValueError, match=r"\.exr or \.png"):
         write_image(np.zeros((2, 2, 3)), tmp_path / "a.jpg")
+
+
+def test_render_a_database_material_by_name(tmp_path, capsys):
+    png = tmp_path / "db.png"
+    assert main(["render", "--brdf", "m076_fabric111", "--spp", "2", "--width", "16", "--height", "16",
+                 "--out", str(png)]) == 0
+    assert read_png(png).max() > 50
+    assert main(["render", "--brdf", "m999_nothing99", "--out", str(png)]) == 1
+    assert "neither an existing file nor a built-in database material" in capsys.readouterr().err

@@ -190,3 +190,13 @@ def test_anisotropy_axis_visible_on_the_sphere():
     assert tall.max() > 0 and wide.max() > 0
     assert _elongation(tall) > 1.5
     assert _elongation(wide) < 1 / 1.5
+
+
+def test_anisotropy_axis_visible_on_the_cylinder():
+    """Narrow along s (around the cylinder): a long highlight along the axis; narrow along the axis
+    (rotated by 90 degrees): a short one."""
+    table = glossy_table()
+    along = render_brdf(table, "cylinder", spp=32, width=64, height=40, seed=2)
+    across = render_brdf(table.rotated(12), "cylinder", spp=32, width=64, height=40, seed=2)
+    assert _elongation(along) < 0.2
+    assert _elongation(across) > 5 * _elongation(along)
