@@ -93,3 +93,14 @@ def test_clamp_on_request(tmp_path, random_table):
     assert read_brdf(tmp_path / "neg.bin").negative_count == 1
     clamped = read_brdf(tmp_path / "neg.bin", clamp_negatives=True)
     assert clamped.negative_count == 0 and clamped.metadata["clamped_negatives"] == 1
+
+
+def test_atomic_writes_get_ordinary_permissions(tmp_path, random_table):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        path = write_brdf(random_table, tmp_path / "perm.bin")
+    finally:
+        os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o644
