@@ -33,16 +33,16 @@ def test_info_and_convert_merl(tmp_path, capsys):
     np.testing.assert_allclose(read_brdf(out).values, read_merl(src).values, rtol=1e-6)
 
 
-def test_info_and_convert_rgl_in_a_fresh_process(tmp_path, rgl_dir):
+def test_info_and_convert_rgl(tmp_path, rgl_dir, capsys):
     src = rgl_dir / "acrylic_felt_green_rgb.bsdf"
+    # `info` as a user runs it: a fresh process through the module entry point
     run = subprocess.run([sys.executable, "-m", "brdfval", "info", str(src)],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     assert "acrylic_felt_green_rgb" in run.stdout and "Green acrylic felt" in run.stdout
     out = tmp_path / "felt.bin"
-    run = subprocess.run([sys.executable, "-m", "brdfval", "convert", str(src), str(out)],
-                         capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr
+    assert main(["convert", str(src), str(out)]) == 0
+    assert str(out) in capsys.readouterr().out
     table = read_brdf(out)
     r, g, b = table.values.reshape(3, -1).mean(axis=1)
     assert g > r > b > 0
