@@ -137,6 +137,15 @@ def _is_vectorised(variant: str) -> bool:
     return variant.startswith(("llvm", "cuda"))
 
 
+def _interaction(mi: Any, dr: Any, n: int) -> Any:
+    """A surface interaction of width ``n`` at the centre of a flat patch (textures look up uv 0.5)."""
+    si = dr.zeros(mi.SurfaceInteraction3f, n) if n > 1 else dr.zeros(mi.SurfaceInteraction3f)
+    si.n = mi.Normal3f(0.0, 0.0, 1.0)
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0.0, 0.0, 1.0))
+    si.uv = mi.Point2f(0.5, 0.5)
+    return si
+
+
 def tabulate_bsdf(
     bsdf: Any,
     name: str = "unnamed",
@@ -173,7 +182,7 @@ def tabulate_bsdf(
     if _is_vectorised(variant):
         wi = np.repeat(dirs, N_DIRECTIONS, axis=0)  # illumination: outer index (ti, pi)
         wv = np.tile(dirs, (N_DIRECTIONS, 1))  # view: inner index (tv, pv)
-        si = dr.zeros(mi.SurfaceInteraction3f, wi.shape[0])
+        si = _interaction(mi, dr, wi.shape[0])
         si.wi = mi.Vector3f(wi.T.astype(np.float32))
         value = bsdf.eval(ctx, si, mi.Vector3f(wv.T.astype(np.float32)))
         rgb = np.asarray(value, dtype=np.float64).reshape(3, -1) / wv[:, 2]
@@ -184,7 +193,7 @@ def tabulate_bsdf(
         ud = dirs[N_PHI * ti + pi]
         n = len(ud)
         unique_rgb = np.empty((3, n, n))
-        si = dr.zeros(mi.SurfaceInteraction3f)
+        si = _interaction(mi, dr, 1)
         with tqdm(total=n * n, desc=f"tabulating {name}", unit="pair", disable=not progress) as bar:
             for a in range(n):
                 si.wi = mi.Vector3f(*ud[a])
