@@ -6,7 +6,7 @@ models), `synth` (synthesis on the grid) and `store` (building, caching and load
 
 from __future__ import annotations
 
-from brdfval.data.database.anisotropy import anisotropy_index, isotropic_part
+from brdfval.data.database.anisotropy import anisotropy_index, isotropic_part, second_highlight_ratio
 from brdfval.data.database.catalogue import (
     CATEGORY_COUNTS,
     CLASS_ORDER,
@@ -42,6 +42,7 @@ __all__ = [
     "synthesize_spec",
     "anisotropy_index",
     "isotropic_part",
+    "second_highlight_ratio",
     "Database",
     "build_database",
     "load_database",

@@ -22,6 +22,7 @@ __all__ = [
     "anisotropy_index",
     "diagonal_subspace_angles",
     "scale_for_index",
+    "second_highlight_ratio",
 ]
 
 #: Elevation indices ``t`` of the subspaces ``theta_i = theta_v = t`` used (45, 60, 75 degrees).
@@ -90,3 +91,23 @@ def scale_for_index(base: ArrayLike, lobe: ArrayLike, target: float) -> float:
         else:
             hi = mid
     return float(10.0 ** (0.5 * (lo + hi)))
+
+
+def second_highlight_ratio(table: BRDFTable, elevation: int = 4) -> float:
+    """Strength of a second anisotropic highlight relative to the first, in ``[0, 1]``.
+
+    A thread along azimuth ``psi`` reflects onto a cone whose trace in the subspace
+    ``theta_i = theta_v`` is the anti-diagonal ``phi_i + phi_v = 2 psi + 180`` (mod 360). Summing
+    the luminance subspace along anti-diagonals gives a profile over ``phi_i + phi_v``: threads in
+    one direction give one peak, warp and weft at right angles two peaks 180 degrees (24 steps)
+    apart. Returns the profile above its minimum at the second peak (searched within +-4 steps
+    of the opposite position) over that at the first: near 0 for one highlight.
+    """
+    s = luminance(table.values, axis=0)[elevation, :, elevation, :]
+    profile = np.array([s[_J, (k - _J) % N_PHI].sum() for k in range(N_PHI)])
+    p = profile - profile.min()
+    first = int(np.argmax(p))
+    if p[first] <= 0:
+        return 0.0
+    window = [(first + N_PHI // 2 + d) % N_PHI for d in range(-4, 5)]
+    return float(p[window].max() / p[first])

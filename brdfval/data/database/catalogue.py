@@ -43,6 +43,8 @@ isotropic materials do not depend on it at all (0).
 from __future__ import annotations
 
 import colorsys
+import copy
+import functools
 import json
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -297,17 +299,26 @@ def _fabric_params(rng, anisotropy: str, highlights: int, two: bool, template: b
         p["sheen"] = _sheen(base * rng.uniform(0.1, 0.5), rng.uniform(0.3, 0.6))
         widths = rng.uniform(11.0, 18.0, 2)
         strengths = rng.uniform(0.04, 0.12, 2)
-    second = _colour(rng, sat=(0.5, 0.9), val=(0.3, 0.9)) if two else base
+    second = base
     tint = rng.uniform(0.3, 0.8)
+    if two:  # warp and weft of clearly different hues, saturated enough to show in the highlights
+        hue, _sat, val = colorsys.rgb_to_hsv(*base)
+        base = np.array(colorsys.hsv_to_rgb(hue, rng.uniform(0.6, 0.9), max(val, 0.3)))
+        second = _colour(rng, hue=(hue + 0.25, hue + 0.75), sat=(0.6, 0.9), val=(0.3, 0.9))
+        tint = rng.uniform(0.7, 0.9)
     vis = rng.uniform(0.5, 2.0, 2)
     p["fibres"].append(_fibre(0.0, widths[0], strengths[0] * _tint(base, tint), 0.0, vis[0]))
     if highlights == 2:
         angle = 90.0 + (rng.uniform(-12.0, 12.0) if rng.random() < 0.3 else 0.0)
-        weaker = rng.uniform(0.4, 0.9)
-        p["fibres"].append(_fibre(angle, widths[1], weaker * strengths[0] * _tint(second, tint), 0.0, vis[1]))
+        weaker = rng.uniform(0.6, 0.95)
+        width = widths[0] * rng.uniform(0.8, 1.25)
+        c1, c2 = _tint(base, tint), _tint(second, tint)
+        c2 = c2 * float(c1 @ LUMINANCE_WEIGHTS) / float(c2 @ LUMINANCE_WEIGHTS)  # same brightness
+        p["fibres"].append(_fibre(angle, width, weaker * strengths[0] * c2, 0.0, vis[0]))
     if two:
-        albedo = np.asarray(p["diffuse"]["albedo"])
-        p["diffuse"]["albedo"] = _rgb_list(0.5 * albedo + 0.5 * second * float(albedo.max()))
+        level = float(np.max(p["diffuse"]["albedo"]))  # the cloth seen diffusely: both yarns mixed
+        mix = 0.5 * (base / max(float(base.max()), 1e-6) + second / max(float(second.max()), 1e-6))
+        p["diffuse"]["albedo"] = _rgb_list(level * mix)
         style += " (two colours)"
     return style, p
 
@@ -449,6 +460,26 @@ def _calibrate(params: dict, rotation: float, target: float, low: float) -> dict
     return params
 
 
+#: Largest median luminance of a material's diagonal subspaces: brighter materials (strong
+#: thread lobes on a bright base) are scaled down as a whole, keeping the UTIA-like relative scale
+#: (values are uncalibrated; a common factor changes neither shape nor anisotropy).
+_MAX_MEDIAN = 0.35
+
+
+def _scaled(params: dict, factor: float) -> dict:
+    if factor >= 1.0:
+        return params
+    if params.get("diffuse"):
+        params["diffuse"]["albedo"] = _rgb_list(np.asarray(params["diffuse"]["albedo"]) * factor)
+    if params.get("sheen"):
+        params["sheen"]["color"] = _rgb_list(np.asarray(params["sheen"]["color"]) * factor)
+    for lobe in params.get("specular") or ():
+        lobe["scale"] = _r(lobe["scale"] * factor)
+    for lobe in params.get("fibres") or ():
+        lobe["color"] = _rgb_list(np.asarray(lobe["color"]) * factor)
+    return params
+
+
 def _spec(index: int, seed: int) -> MaterialSpec:
     category, number, anisotropy, highlights, two = _LAYOUT[index - 1]
     name = _name(index, category, number)
@@ -478,6 +509,8 @@ def _spec(index: int, seed: int) -> MaterialSpec:
         low, high = ANISOTROPY_TARGETS[anisotropy]
         target = _TEMPLATE_TARGET if template else rng.uniform(low, high)
         params = _calibrate(params, rotation, target, low)
+        lum = _subspace_luminance(params, rotation)
+        params = _scaled(params, _MAX_MEDIAN / max(float(np.median(lum)), 1e-12))
         measured = _r(subspace_anisotropy(_subspace_luminance(params, rotation)))
     return MaterialSpec(
         anisotropy_index=measured, index=index, name=name, category=category, anisotropy=anisotropy,
@@ -485,6 +518,9 @@ def _spec(index: int, seed: int) -> MaterialSpec:
         two_colors=two, rotation_deg=rotation, rotation_symmetry_deg=_symmetry(anisotropy, params),
         params=params, style=style, template_candidate=template, seed=int(seed),
     )
+
+
+_cached_spec = functools.lru_cache(maxsize=2048)(_spec)
 
 
 def material_spec(which: int | str, seed: int = 0) -> MaterialSpec:
@@ -500,7 +536,7 @@ def material_spec(which: int | str, seed: int = 0) -> MaterialSpec:
         index = int(which)
         if not 1 <= index <= len(_LAYOUT):
             raise BRDFValueError(f"material index {which} is outside 1..{len(_LAYOUT)}")
-    return _spec(index, seed)
+    return copy.deepcopy(_cached_spec(index, int(seed)))
 
 
 def material_specs(seed: int = 0) -> list[MaterialSpec]:
@@ -509,4 +545,4 @@ def material_specs(seed: int = 0) -> list[MaterialSpec]:
     Names, classes and Table-1 properties are fixed; the seed draws model parameters and the
     specimen rotations.
     """
-    return [_spec(k, seed) for k in range(1, len(_LAYOUT) + 1)]
+    return [copy.deepcopy(_cached_spec(k, int(seed))) for k in range(1, len(_LAYOUT) + 1)]

@@ -50,8 +50,7 @@ _EPS = 1e-12
 
 def direction(theta: ArrayLike, phi: ArrayLike) -> NDArray:
     """Unit vectors ``(..., 3)`` of directions given in radians (local frame, z the normal)."""
-    theta = np.asarray(theta, dtype=np.float64)
-    phi = np.asarray(phi, dtype=np.float64)
+    theta, phi = np.broadcast_arrays(np.asarray(theta, dtype=np.float64), np.asarray(phi, dtype=np.float64))
     s = np.sin(theta)
     return np.stack([s * np.cos(phi), s * np.sin(phi), np.cos(theta)], axis=-1)
 
