@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.show",
     "brdfval.cli.main_job",
     "brdfval.cli.render",
+    "brdfval.cli.preprocess",
 )
 
 

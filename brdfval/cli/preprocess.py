@@ -1,0 +1,139 @@
+"""``brdfval raw ...``, ``brdfval resample`` and ``brdfval align``: preprocessing (Sections 3 and 5).
+
+* ``brdfval raw synth`` writes a raw 81 x 81 measurement of a database material or a table file;
+  ``brdfval raw info`` describes one.
+* ``brdfval resample`` resamples a raw measurement to the uniform grid (``.bin`` / ``.exr``).
+* ``brdfval align`` rotates a table onto a template's anisotropy axis and prints the shift.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from brdfval.cli import add_command
+
+__all__ = ["register"]
+
+
+def _raw_synth(args: argparse.Namespace) -> int:
+    from brdfval.preprocessing.raw import add_noise, raw_from_material, raw_from_table, write_raw
+
+    if args.table:
+        from brdfval.data.formats import read_brdf
+
+        raw = raw_from_table(read_brdf(args.table))
+        if args.noise > 0:
+            raw = add_noise(raw, relative=args.noise, seed=args.noise_seed)
+    else:
+        which: int | str = int(args.material) if args.material.isdigit() else args.material
+        raw = raw_from_material(which, seed=args.seed, rotation_deg=args.rotation, noise=args.noise,
+                                noise_seed=args.noise_seed)
+    out = write_raw(raw, args.out)
+    print(f"wrote {out}: raw 81x81 measurement of {raw.name} (noise {args.noise})")
+    return 0
+
+
+def _raw_info(args: argparse.Namespace) -> int:
+    from brdfval.preprocessing.raw import N_RAW_PAIRS, read_raw
+
+    raw = read_raw(args.file)
+    facts = {"file": args.file, "name": raw.name, "pairs": N_RAW_PAIRS, "min": float(raw.rgb.min()),
+             "max": float(raw.rgb.max()), "sample_fields": sorted(raw.sample_fields),
+             "metadata": raw.metadata}
+    if args.json:
+        print(json.dumps(facts, indent=2, default=str))
+    else:
+        for key, value in facts.items():
+            print(f"{key + ':':<15}{value}")
+    return 0
+
+
+def _resample(args: argparse.Namespace) -> int:
+    from brdfval.data.formats import write_brdf
+    from brdfval.preprocessing.raw import read_raw
+    from brdfval.preprocessing.resample import RBFSettings, resample
+
+    raw = read_raw(args.raw)
+    settings = RBFSettings(kernel=args.kernel, log=not args.linear, smoothing=args.smoothing)
+    table = resample(raw, highlights=not args.no_highlights, settings=settings,
+                     reciprocal=not args.no_reciprocal, progress=not args.quiet)
+    out = write_brdf(table, args.out)
+    m = table.metadata
+    print(f"wrote {out}: {raw.name} resampled to 6x48x6x48 ({m['resample_kernel']} kernel, "
+          f"{'log' if settings.log else 'linear'} domain, {m['resample_highlight_nodes']} highlight "
+          f"nodes, {m['resample_clamped']} negative values clamped, {m['resample_seconds']:.1f} s)")
+    return 0
+
+
+def _align(args: argparse.Namespace) -> int:
+    from brdfval.data.formats import read_brdf, write_brdf
+    from brdfval.data.grid import PHI_STEP_DEG
+    from brdfval.preprocessing.alignment import (
+        align,
+        default_template,
+        estimate_shift_from_slice,
+        slice_values,
+    )
+
+    table = read_brdf(args.file)
+    template = read_brdf(args.template) if args.template else default_template()
+    if args.slice:
+        shift = estimate_shift_from_slice(slice_values(table), template)
+        aligned = table.rotated(-shift)
+    else:
+        aligned, shift = align(table, template)
+    if args.out:
+        write_brdf(aligned, args.out)
+    where = f", wrote {args.out}" if args.out else ""
+    source = "48-sample slice" if args.slice else "full table"
+    print(f"shift {shift} steps ({shift * PHI_STEP_DEG:g} deg, {source}) relative to {template.name}{where}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = add_command(subparsers, "raw", "raw 81x81 gonioreflectometer measurements",
+                    "brdfval raw synth m076_fabric111 --out fabric111.raw.npz --noise 0.01")
+    sub = p.add_subparsers(dest="raw_command", metavar="RAW_COMMAND", required=True)
+
+    q = add_command(sub, "synth", "write a raw 81x81 measurement of a database material or a table",
+                    "brdfval raw synth m076_fabric111 --out fabric111.raw.npz --noise 0.01 --noise-seed 3")
+    q.add_argument("material", nargs="?", default="m076_fabric111",
+                   help="database material: name or 1-based index (ignored with --table)")
+    q.add_argument("--table", help="BRDF table file to sample instead (.bin, .exr, ...)")
+    q.add_argument("--out", required=True, help="raw file to write (.npz or .csv)")
+    q.add_argument("--seed", type=int, default=0, help="database seed")
+    q.add_argument("--rotation", type=float, default=None,
+                   help="specimen rotation in degrees (default: the material's true rotation)")
+    q.add_argument("--noise", type=float, default=0.0, help="relative Gaussian measurement noise")
+    q.add_argument("--noise-seed", type=int, default=None, help="seed of the noise")
+    q.set_defaults(func=_raw_synth)
+
+    q = add_command(sub, "info", "describe a raw measurement file",
+                    "brdfval raw info fabric111.raw.npz --json")
+    q.add_argument("file", help="raw measurement (.npz or .csv)")
+    q.add_argument("--json", action="store_true", help="print JSON")
+    q.set_defaults(func=_raw_info)
+
+    p = add_command(subparsers, "resample", "resample a raw 81x81 measurement to the 6x48x6x48 grid",
+                    "brdfval resample fabric111.raw.npz --out fabric111.bin")
+    p.add_argument("raw", help="raw measurement (.npz or .csv)")
+    p.add_argument("--out", required=True, help="table to write (.bin or .exr)")
+    p.add_argument("--no-highlights", action="store_true",
+                   help="skip the highlight-aware step (plain RBF interpolation)")
+    p.add_argument("--kernel", default="cubic", help="scipy RBFInterpolator kernel")
+    p.add_argument("--linear", action="store_true", help="interpolate values, not their logarithm")
+    p.add_argument("--smoothing", type=float, default=0.0, help="RBF smoothing (0: exact)")
+    p.add_argument("--no-reciprocal", action="store_true", help="do not enforce reciprocity first")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_resample)
+
+    p = add_command(subparsers, "align", "rotate a table onto a template's anisotropy axis",
+                    "brdfval align m033_fabric42.bin --template m076_fabric111.bin --out aligned.bin")
+    p.add_argument("file", help="BRDF table to align (.bin, .exr, ...)")
+    p.add_argument("--template", default=None,
+                   help="template table (default: the database's alignment template, unrotated)")
+    p.add_argument("--out", default=None, help="aligned table to write (.bin or .exr)")
+    p.add_argument("--slice", action="store_true",
+                   help="estimate the shift from the 48-sample alignment slice only")
+    p.set_defaults(func=_align)
