@@ -22,10 +22,10 @@ The four matching slices. In the 60/60 subspace the specular highlight is the li
 The slices cross the highlight at ``phi_i = 0, 45, 90, 135`` degrees (with their reciprocal
 twins, the whole turn every 45 degrees) in the aligned frame, so that they cut the anisotropic
 highlights at known angles. Along each slice, at offset ``t`` steps from the crossing (the point
-``(phi_i + t, phi_v - t)``), samples are taken at ``t = 0, +-2, +-3, +-4, +-6, +9`` on all four and
-``t = -9`` on the first two: densest where the specular lobe falls off (the paper's "adaptively";
-the points ``t = +-1`` lie on the alignment slice and are measured already). ``t = 12`` would be
-the back-scattering diagonal.
+``(phi_i + t, phi_v - t)``), offsets are taken in the priority order `MATCHING_OFFSETS` (0, +-1,
++-2, +-3, +-5, +-7, ...), round-robin over the four slices, skipping points of the alignment slice
+(already measured), until there are 42: densest where the specular lobe falls off (our reading of
+the paper's "adaptively"). ``t = 12`` would be the back-scattering diagonal.
 
 Reconstruction: thin-plate splines from the measured pattern (`brdfval.reconstruction`).
 """
@@ -35,11 +35,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from brdfval.data.grid import N_PHI
+from brdfval.data.grid import N_PHI, canonical_positions, reciprocal_sample_id
 from brdfval.data.table import luminance
 from brdfval.errors import BRDFValueError
 from brdfval.sampling.matching import match_distances
-from brdfval.sampling.measurement import Steps, make_result, rotate_positions, unique_positions
+from brdfval.sampling.measurement import Steps, make_result, rotate_positions
 from brdfval.sampling.templates import TemplateLibrary, compose_budget
 
 __all__ = [
@@ -58,22 +58,28 @@ MATCHING_THETA_INDEX = 4
 #: ``phi_i`` index where each of the four slices crosses the specular line (0, 45, 90, 135 deg).
 MATCHING_CROSSINGS = (0, 6, 12, 18)
 #: Offsets along a slice, in priority order; allocated round-robin over the slices.
-MATCHING_OFFSETS = (0, 2, -2, 3, -3, 4, -4, 6, -6, 9, -9)
+MATCHING_OFFSETS = (0, 1, -1, 2, -2, 3, -3, 5, -5, 7, -7, 10, -10, 12)
 #: Number of matching samples (Algorithm 2, step 1).
 N_MATCHING = 42
 
 
 def matching_slice_positions() -> NDArray:
     """The 42 matching samples in the aligned frame, ``(42, 4)`` (see the module docstring)."""
+    from brdfval.preprocessing.alignment import alignment_slice_positions
+
     t = MATCHING_THETA_INDEX
+    taken = set(reciprocal_sample_id(alignment_slice_positions()).tolist())
     rows = []
-    for k in range(N_MATCHING):
-        slice_no, rank = k % len(MATCHING_CROSSINGS), k // len(MATCHING_CROSSINGS)
-        m, off = MATCHING_CROSSINGS[slice_no], MATCHING_OFFSETS[rank]
-        rows.append((t, (m + off) % N_PHI, t, (m + N_PHI // 2 - off) % N_PHI))
-    p = unique_positions(np.array(rows, dtype=np.int64))
-    assert len(p) == N_MATCHING
-    return p
+    for off in MATCHING_OFFSETS:
+        for m in MATCHING_CROSSINGS:
+            p = (t, (m + off) % N_PHI, t, (m + N_PHI // 2 - off) % N_PHI)
+            i = int(reciprocal_sample_id(np.array([p]))[0])
+            if i not in taken and len(rows) < N_MATCHING:
+                taken.add(i)
+                rows.append(p)
+    if len(rows) != N_MATCHING:
+        raise BRDFValueError(f"only {len(rows)} matching positions off the alignment slice")
+    return canonical_positions(np.array(rows, dtype=np.int64))
 
 
 def initial_positions() -> tuple[NDArray, NDArray]:

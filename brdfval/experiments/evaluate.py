@@ -1,0 +1,571 @@
+"""The paper's cross-validation comparison of sampling methods (Filip & Vavra 2014, Section 8).
+
+Every method x sample count x material: choose the pattern (the query's values read only where
+the method asks, `brdfval.sampling.measurement.TableMeasurer`), reconstruct, and score the PSNR
+against the query's table (`brdfval.experiments.metrics`). Template methods and lin.comb. leave
+the query out of the database. Output folder::
+
+    results.csv            material, category, method, count, psnr, seconds, status, error
+    summary.json           means, instability IS, timings, failures, provenance
+    patterns/<method>/<count>/<material>.json   every pattern used
+    figures/               Figure 6 (fig6_<count>.png/.svg) and Figure 7 (fig7.png/.svg)
+    cache/                 task records and shared artefacts (adaptive patterns, fixed patterns)
+
+Cached and resumable: each task is keyed by a SHA-256 of its inputs (method, count, material, the
+method's own parameters, the parameters of what it depends on, the database identity); a task
+whose record exists is not run again, so a rerun after an interruption redoes nothing finished
+and a changed parameter re-runs only the tasks that depend on it.
+
+Execution: shared artefacts first (the adaptive patterns of all database materials, needed by
+*adaptive*, *proposed1* and the *oracle*; the fixed *uniform* and *global* patterns per count),
+then the per-material tasks; on local processes (`concurrent.futures`, ``workers``) or on an
+existing Dask cluster (``scheduler`` address). ``seconds`` is the time the method took to choose
+its pattern (Algorithm 1's run for *adaptive*; the tuning or search of the fixed patterns is
+shared and not included).
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from brdfval.data.formats._atomic import write_text_atomic
+from brdfval.data.formats.pattern import SamplingPattern, read_pattern, write_pattern
+from brdfval.errors import BRDFFormatError, BRDFValueError
+
+__all__ = [
+    "ALL_METHODS",
+    "DEFAULT_METHODS",
+    "EvaluateConfig",
+    "RunStats",
+    "run_evaluate",
+    "reconstruct_result",
+    "summarise",
+]
+
+#: Methods the experiment knows, in the order of the paper's legends.
+ALL_METHODS = ("adaptive", "uniform", "global", "lincomb", "slices", "proposed1", "proposed2", "oracle")
+#: The paper's seven methods (the oracle is an extra bound, requested explicitly).
+DEFAULT_METHODS = ALL_METHODS[:-1]
+CSV_COLUMNS = ("material", "category", "method", "count", "psnr", "seconds", "status", "error")
+
+
+@dataclass
+class EvaluateConfig:
+    """What to run.
+
+    Parameters
+    ----------
+    db
+        Database folder (`brdfval.data.database.load_database`).
+    out
+        Results folder.
+    methods, counts
+        Methods (`ALL_METHODS`) and sample counts.
+    materials
+        Query materials (``None``: every material of the database).
+    passes
+        Refinement passes of Algorithm 1 (adaptive patterns; also proposed1's templates and the
+        oracle's candidates).
+    proposed2_batch
+        Samples proposed2 adds per step (1 = the paper).
+    oracle_candidates
+        Templates the oracle tries (nearest first; ``None`` = all).
+    workers
+        Local worker processes (1 = in this process).
+    scheduler
+        Address of a running Dask scheduler (``tcp://host:port``); overrides ``workers``.
+    """
+
+    db: str
+    out: str
+    methods: Sequence[str] = DEFAULT_METHODS
+    counts: Sequence[int] = (297, 466, 911, 1438, 2007)
+    materials: Sequence[str] | None = None
+    passes: int | None = None
+    proposed2_batch: int = 1
+    oracle_candidates: int | None = None
+    workers: int = 2
+    scheduler: str | None = None
+
+    def method_params(self, method: str) -> dict[str, Any]:
+        """The parameters a method's results depend on (its cache key)."""
+        from brdfval.sampling.adaptive import DEFAULT_PASSES
+
+        passes = DEFAULT_PASSES if self.passes is None else int(self.passes)
+        if method in ("adaptive", "proposed1"):
+            return {"passes": passes}
+        if method == "oracle":
+            return {"passes": passes, "candidates": self.oracle_candidates}
+        if method == "proposed2":
+            return {"batch": int(self.proposed2_batch)}
+        return {}
+
+
+@dataclass
+class RunStats:
+    """What a run did: tasks executed now, found in the cache, failed; seconds of wall time."""
+
+    executed: int = 0
+    cached: int = 0
+    failed: int = 0
+    skipped: int = 0
+    wall_seconds: float = 0.0
+    executed_keys: list[str] = field(default_factory=list)
+
+
+def _sha(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()
+
+
+# --- worker side -------------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=2)
+def _database(db_path: str):
+    from brdfval.data.database.store import load_database
+
+    return load_database(db_path)
+
+
+@lru_cache(maxsize=2)
+def _library(db_path: str, adaptive_root: str | None, passes: int | None, tag: str):
+    from brdfval.sampling.pattern_store import AdaptivePatternStore
+    from brdfval.sampling.templates import TemplateLibrary
+
+    db = _database(db_path)
+    source = None
+    if adaptive_root is not None:
+        source = AdaptivePatternStore(adaptive_root, passes, tag).source(db)
+    return TemplateLibrary.from_database(db, pattern_source=source)
+
+
+def _global_pattern(db, count: int) -> SamplingPattern:
+    try:
+        from brdfval.sampling import global_pattern
+    except ImportError:
+        try:
+            from brdfval.sampling.global_ import global_pattern  # type: ignore[no-redef]
+        except ImportError as exc:
+            raise BRDFValueError("the global method is not available in this brdfval") from exc
+    return global_pattern(db, int(count))
+
+
+def _run_shared(payload: dict[str, Any]) -> dict[str, Any]:
+    """One shared artefact: an adaptive pattern of one material, or the fixed patterns of a count."""
+    t0 = time.perf_counter()
+    kind, path = payload["kind"], Path(payload["path"])
+    db = _database(payload["db"])
+    try:
+        if kind == "adaptive":
+            from brdfval.sampling.pattern_store import AdaptivePatternStore
+
+            store = AdaptivePatternStore(payload["root"], payload["passes"], payload["tag"])
+            store.compute(db[payload["material"]], payload["count"])
+        elif kind == "uniform":
+            from brdfval.sampling.uniform import uniform_patterns
+
+            for c, p in zip(payload["counts"], uniform_patterns(payload["counts"], db), strict=True):
+                write_pattern(p, path.parent / f"{c}.json")
+        elif kind == "global":
+            pattern = _global_pattern(db, payload["count"])
+            pattern.parameters["seconds"] = round(time.perf_counter() - t0, 4)
+            write_pattern(pattern, path)
+        else:
+            raise BRDFValueError(f"unknown shared task {kind!r}")
+        return {"key": payload["key"], "status": "ok", "error": "", "seconds": time.perf_counter() - t0}
+    except Exception as exc:  # recorded, the run goes on
+        return {"key": payload["key"], "status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                "seconds": time.perf_counter() - t0, "traceback": traceback.format_exc()}
+
+
+def _select_and_score(payload: dict[str, Any]) -> tuple[SamplingPattern, Any, float]:
+    from brdfval.sampling.measurement import TableMeasurer
+    from brdfval.sampling.template_methods import reconstruct_method, select
+
+    method, count, material = payload["method"], int(payload["count"]), payload["material"]
+    db = _database(payload["db"])
+    query = db[material]
+    measurer = TableMeasurer(query)
+    if payload.get("shared_error"):
+        raise BRDFValueError(f"its pattern could not be computed: {payload['shared_error']}")
+    if method in ("adaptive", "uniform", "global"):
+        pattern = read_pattern(payload["shared_path"])
+        seconds = float(pattern.parameters.get("seconds", 0.0)) if method == "adaptive" else 0.0
+        values = measurer.measure(pattern.positions)
+        from brdfval.reconstruction import reconstruct
+
+        return pattern, reconstruct(pattern.positions, values), seconds
+    library = _library(payload["db"], payload.get("adaptive_root"), payload.get("passes"),
+                       payload.get("tag", ""))
+    params = dict(payload.get("params") or {})
+    params.pop("passes", None)
+    t0 = time.perf_counter()
+    result = select(method, measurer, library, count, exclude=material, **params)
+    seconds = time.perf_counter() - t0
+    if method != "oracle":
+        asked = measurer.asked_ids
+        if not np.array_equal(asked, result.pattern.sample_ids):
+            raise BRDFValueError(f"{method} read the query at {asked.size} samples but its pattern has "
+                                 f"{result.pattern.count}")
+    recon = reconstruct_method(method, result.pattern, result.values, library)
+    return result.pattern, recon, seconds
+
+
+def _run_task(payload: dict[str, Any]) -> dict[str, Any]:
+    """One (method, count, material): select, reconstruct, score; writes the pattern and record."""
+    from brdfval.experiments.metrics import psnr
+
+    record = {k: payload[k] for k in ("key", "method", "count", "material", "category")}
+    try:
+        pattern, recon, seconds = _select_and_score(payload)
+        db = _database(payload["db"])
+        pattern.parameters.setdefault("query", payload["material"])
+        write_pattern(pattern, payload["pattern_path"])
+        record.update(psnr=float(psnr(db[payload["material"]], recon)), seconds=float(seconds),
+                      status="ok", error="", template=pattern.source_material, samples=pattern.count)
+    except Exception as exc:  # recorded, the run goes on
+        record.update(psnr=float("nan"), seconds=float("nan"), status="failed",
+                      error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    write_text_atomic(payload["record_path"], json.dumps(record, indent=1, default=str) + "\n")
+    return record
+
+
+# --- executors ---------------------------------------------------------------------------------
+
+
+class _Executor:
+    """Local processes, this process, or a Dask cluster, behind submit / as_completed."""
+
+    def __init__(self, workers: int, scheduler: str | None) -> None:
+        self._client = None
+        self._pool = None
+        if scheduler:
+            from distributed import Client
+
+            self._client = Client(scheduler, set_as_default=False)
+        elif workers > 1:
+            import multiprocessing
+
+            ctx = multiprocessing.get_context("spawn")
+            self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        self.description = (f"dask scheduler {scheduler}" if scheduler else
+                            f"{workers} local processes" if workers > 1 else "this process")
+
+    def map_unordered(self, fn: Callable, payloads: list[dict]) -> Iterable[dict]:
+        if not payloads:
+            return
+        if self._client is not None:
+            from distributed import as_completed
+
+            futures = [self._client.submit(fn, p, pure=False) for p in payloads]
+            for fut in as_completed(futures):
+                yield fut.result()
+        elif self._pool is not None:
+            from concurrent.futures import as_completed
+
+            futures = [self._pool.submit(fn, p) for p in payloads]
+            try:
+                for fut in as_completed(futures):
+                    yield fut.result()
+            finally:
+                for fut in futures:
+                    fut.cancel()
+        else:
+            for p in payloads:
+                yield fn(p)
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+# --- the run -------------------------------------------------------------------------------------
+
+
+def _provenance(db_path: Path, n_materials: int, digest: str) -> dict[str, Any]:
+    from brdfval import __version__
+
+    return {
+        "brdfval_version": __version__,
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "machine": {"node": platform.node(), "system": platform.platform(), "cpus": os.cpu_count(),
+                    "processor": platform.processor() or platform.machine()},
+        "python": sys.version.split()[0],
+        "database": {"path": str(db_path), "index_sha256": digest, "n_materials": n_materials},
+    }
+
+
+def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], dict[str, Any]]:
+    """Shared and per-material task payloads (with keys and paths) and the run's identity."""
+    from brdfval.sampling.adaptive import DEFAULT_PASSES
+    from brdfval.sampling.pattern_store import database_digest
+
+    db_path = str(Path(config.db).expanduser().resolve())
+    db = _database(db_path)
+    digest = database_digest(db_path)
+    tag = digest[:12]
+    methods = list(dict.fromkeys(config.methods))
+    unknown = [m for m in methods if m not in ALL_METHODS]
+    if unknown:
+        raise BRDFValueError(f"unknown method(s) {', '.join(unknown)}; known: {', '.join(ALL_METHODS)}")
+    counts = [int(c) for c in dict.fromkeys(config.counts)]
+    materials = list(db.names) if config.materials is None else list(config.materials)
+    missing = [m for m in materials if m not in db]
+    if missing:
+        raise BRDFValueError(f"material(s) {', '.join(missing[:5])} are not in the database at {db_path}")
+    passes = DEFAULT_PASSES if config.passes is None else int(config.passes)
+    cache = out / "cache"
+    adaptive_root = str(cache / "adaptive")
+    shared: list[dict] = []
+    # adaptive patterns: for the queries (method adaptive) and for every template (proposed1, oracle)
+    need = set()
+    if "adaptive" in methods:
+        need |= {(m, c) for m in materials for c in counts}
+    if {"proposed1", "oracle"} & set(methods):
+        need |= {(m, c) for m in db.names for c in counts}
+    from brdfval.sampling.pattern_store import AdaptivePatternStore
+
+    store = AdaptivePatternStore(adaptive_root, passes, tag)
+    for m, c in sorted(need):
+        shared.append({"kind": "adaptive", "key": f"adaptive/{c}/{m}", "db": db_path, "root": adaptive_root,
+                       "passes": passes, "tag": tag, "material": m, "count": c,
+                       "path": str(store.path(m, c))})
+    fixed_paths: dict[tuple[str, int], str] = {}
+    if "uniform" in methods:
+        folder = cache / "uniform" / tag
+        shared.append({"kind": "uniform", "key": "uniform", "db": db_path, "counts": counts,
+                       "path": str(folder / f"{max(counts)}.json")})
+        for c in counts:
+            fixed_paths["uniform", c] = str(folder / f"{c}.json")
+    if "global" in methods:
+        for c in counts:
+            p = str(cache / "global" / tag / f"{c}.json")
+            shared.append({"kind": "global", "key": f"global/{c}", "db": db_path, "count": c, "path": p})
+            fixed_paths["global", c] = p
+    tasks: list[dict] = []
+    for method in methods:
+        params = config.method_params(method)
+        for c in counts:
+            for m in materials:
+                uses_db = method not in ("adaptive", "slices", "uniform")
+                key_src = {"method": method, "count": c, "material": m, "params": params, "db": digest,
+                           "names": list(db.names) if uses_db else None}
+                key = _sha(key_src)
+                t = {"key": key, "method": method, "count": c, "material": m, "db": db_path,
+                     "category": str(db.metadata[m].get("category", "?")), "params": params,
+                     "adaptive_root": adaptive_root, "passes": passes, "tag": tag,
+                     "record_path": str(cache / "tasks" / f"{key}.json"),
+                     "pattern_path": str(out / "patterns" / method / str(c) / f"{m}.json")}
+                if method == "adaptive":
+                    t["shared_path"] = str(store.path(m, c))
+                elif method in ("uniform", "global"):
+                    t["shared_path"] = fixed_paths[method, c]
+                tasks.append(t)
+    identity = {"methods": methods, "counts": counts, "materials": materials, "db": digest,
+                "parameters": {m: config.method_params(m) for m in methods}}
+    info = {"db_path": db_path, "digest": digest, "n_db": len(db.names), "methods": methods,
+            "counts": counts, "materials": materials, "run_id": _sha(identity)[:16],
+            "parameters": {"passes": passes, "proposed2_batch": int(config.proposed2_batch),
+                           "oracle_candidates": config.oracle_candidates,
+                           "method_parameters": identity["parameters"],
+                           "executor": "dask" if config.scheduler else f"local x{config.workers}"}}
+    return shared, tasks, info
+
+
+def _read_record(path: str | Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int | None = None) -> RunStats:
+    """Run (or resume) the experiment and write ``results.csv``, ``summary.json`` and figures.
+
+    Parameters
+    ----------
+    config
+        What to run (`EvaluateConfig`).
+    progress
+        tqdm bars with counts and time left.
+    max_tasks
+        Stop after this many newly executed per-material tasks (an interruption, for tests); the
+        summary then says ``complete: false`` and lists the missing tasks.
+
+    Returns
+    -------
+    RunStats
+    """
+    from tqdm.auto import tqdm
+
+    t_start = time.perf_counter()
+    out = Path(config.out).expanduser()
+    out.mkdir(parents=True, exist_ok=True)
+    shared, tasks, info = _plan(config, out)
+    stats = RunStats()
+    executor = _Executor(max(1, int(config.workers)), config.scheduler)
+    shared_failed: dict[str, str] = {}
+    try:
+        todo_shared = [s for s in shared if not Path(s["path"]).is_file()]
+        bar = tqdm(total=len(todo_shared), desc="shared patterns", unit="task", disable=not progress)
+        for rec in executor.map_unordered(_run_shared, todo_shared):
+            if rec["status"] != "ok":
+                shared_failed[rec["key"]] = rec["error"]
+            bar.update(1)
+        bar.close()
+        todo = []
+        for t in tasks:
+            shared_key = {"adaptive": f"adaptive/{t['count']}/{t['material']}", "uniform": "uniform",
+                          "global": f"global/{t['count']}"}.get(t["method"])
+            if shared_key in shared_failed:
+                t["shared_error"] = shared_failed[shared_key]
+            rec = _read_record(t["record_path"])
+            if (rec is not None and rec.get("key") == t["key"] and rec.get("status") == "ok"
+                    and Path(t["pattern_path"]).is_file()):
+                stats.cached += 1
+                continue
+            todo.append(t)
+        if max_tasks is not None:
+            stats.skipped = max(0, len(todo) - int(max_tasks))
+            todo = todo[: int(max_tasks)]
+        bar = tqdm(total=len(todo), desc=f"evaluate ({executor.description})", unit="task",
+                   disable=not progress)
+        for rec in executor.map_unordered(_run_task, todo):
+            stats.executed += 1
+            stats.executed_keys.append(rec["key"])
+            stats.failed += rec["status"] != "ok"
+            bar.update(1)
+        bar.close()
+    finally:
+        executor.close()
+    records = {}
+    for t in tasks:
+        rec = _read_record(t["record_path"])
+        if rec is not None and rec.get("key") == t["key"]:
+            records[t["key"]] = rec
+    stats.wall_seconds = time.perf_counter() - t_start
+    _write_outputs(out, tasks, records, info, shared_failed, stats)
+    return stats
+
+
+def summarise(rows: list[dict[str, Any]], methods: list[str], counts: list[int]) -> dict[str, Any]:
+    """Mean PSNR, instability IS (against *adaptive*) and mean seconds per method and count."""
+    from brdfval.experiments.metrics import instability
+
+    ok = [r for r in rows if r["status"] == "ok" and math.isfinite(float(r["psnr"]))]
+    by = {(r["method"], int(r["count"]), r["material"]): r for r in ok}
+    mean_psnr: dict[str, dict[str, float | None]] = {}
+    inst: dict[str, dict[str, float | None]] = {}
+    secs: dict[str, dict[str, float | None]] = {}
+    for m in methods:
+        mean_psnr[m], inst[m], secs[m] = {}, {}, {}
+        for c in counts:
+            these = [r for r in ok if r["method"] == m and int(r["count"]) == c]
+            mean_psnr[m][str(c)] = float(np.mean([float(r["psnr"]) for r in these])) if these else None
+            secs[m][str(c)] = float(np.mean([float(r["seconds"]) for r in these])) if these else None
+            pairs = [(float(by["adaptive", c, r["material"]]["psnr"]), float(r["psnr"])) for r in these
+                     if ("adaptive", c, r["material"]) in by]
+            inst[m][str(c)] = instability([a for a, _ in pairs], [b for _, b in pairs]) if pairs else None
+    return {"mean_psnr": mean_psnr, "instability": inst, "mean_seconds": secs}
+
+
+def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info: dict[str, Any],
+                   shared_failed: dict[str, str], stats: RunStats) -> None:
+    rows, failed, missing = [], [], []
+    for t in tasks:
+        rec = records.get(t["key"])
+        if rec is None:
+            missing.append({"material": t["material"], "method": t["method"], "count": t["count"]})
+            continue
+        row = {k: rec.get(k, "") for k in CSV_COLUMNS}
+        rows.append(row)
+        if rec["status"] != "ok":
+            failed.append({"material": t["material"], "method": t["method"], "count": t["count"],
+                           "error": rec.get("error", "")})
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({**r, "psnr": f"{float(r['psnr']):.6f}", "seconds": f"{float(r['seconds']):.6f}"})
+    write_text_atomic(out / "results.csv", buf.getvalue())
+    summary = {
+        "run_id": info["run_id"],
+        "complete": not failed and not missing,
+        "methods": info["methods"],
+        "counts": info["counts"],
+        "materials": info["materials"],
+        **summarise(rows, info["methods"], info["counts"]),
+        "failed": failed,
+        "missing": missing,
+        "shared_failures": shared_failed,
+        "parameters": info["parameters"],
+        "run": {"executed": stats.executed, "cached": stats.cached, "failed": stats.failed,
+                "wall_seconds": round(stats.wall_seconds, 3)},
+        "provenance": _provenance(Path(info["db_path"]), info["n_db"], info["digest"]),
+    }
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1, default=str) + "\n")
+    try:
+        from brdfval.experiments.figures import write_figures
+
+        write_figures(out, rows, summary)
+    except Exception as exc:  # figures are a view; the numbers are written already
+        print(f"brdfval evaluate: figures not written: {exc}", file=sys.stderr)
+
+
+def reconstruct_result(results_dir: str | os.PathLike[str], method: str, count: int, material: str, db=None):
+    """Rebuild a reconstruction of an experiment from its stored pattern.
+
+    Parameters
+    ----------
+    results_dir
+        The experiment folder.
+    method, count, material
+        Which result.
+    db
+        The `Database` (default: the one recorded in ``summary.json``); the query's values are read
+        from it at the pattern's positions, and lin.comb. uses it as its basis (leave-one-out as
+        recorded in the pattern).
+
+    Returns
+    -------
+    BRDFTable
+    """
+    from brdfval.sampling.template_methods import reconstruct_method
+
+    folder = Path(results_dir)
+    path = folder / "patterns" / method / str(int(count)) / f"{material}.json"
+    if not path.is_file():
+        raise BRDFFormatError(path, "does not exist: no such result in this experiment")
+    pattern = read_pattern(path)
+    if db is None:
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        db = _database(summary["provenance"]["database"]["path"])
+    query = db[material]
+    library = None
+    if method == "lincomb":
+        from brdfval.sampling.templates import TemplateLibrary
+
+        library = TemplateLibrary.from_database(db)
+    return reconstruct_method(method, pattern, query.at(pattern.positions), library,
+                              name=f"{material}_{method}_{int(count)}")
+
