@@ -201,3 +201,30 @@ def test_reference_files_round_trip(tmp_path):
     np.testing.assert_allclose(back.variance, stats.variance, rtol=1e-6)
     with pytest.raises(FileNotFoundError):
         read_reference(tmp_path, "other")
+
+
+SPHERE_XML = """<scene version="3.0.0">
+  <integrator type="path"/>
+  <sensor type="perspective">
+    <transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/></film>
+    <sampler type="independent"/>
+  </sensor>
+  <shape type="sphere"><bsdf type="diffuse"/></shape>
+  <emitter type="constant"/>
+</scene>
+"""
+
+
+def test_render_statistics_from_xml_and_dict(tmp_path):
+    from brdfval.rendering.regression import render_statistics
+
+    mi = import_mitsuba()
+    path = tmp_path / "sphere.xml"
+    path.write_text(SPHERE_XML)
+    from_xml = render_statistics(str(path), spp=4, renders=3, seed=5)
+    scene = mi.load_file(str(path))
+    from_scene = render_statistics(scene, spp=4, renders=3, seed=5)
+    assert from_xml.shape == (12, 16) and from_xml.count == 3 and from_xml.seeds == [5, 6, 7]
+    np.testing.assert_array_equal(from_xml.mean, from_scene.mean)
+    assert from_xml.variance.max() > 0  # the sphere's silhouette pixels are noisy
