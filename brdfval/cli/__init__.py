@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.main_job",
     "brdfval.cli.render",
     "brdfval.cli.preprocess",
+    "brdfval.cli.evaluate",
 )
 
 

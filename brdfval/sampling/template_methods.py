@@ -135,3 +135,30 @@ def reconstruct_method(method: str, pattern: SamplingPattern, values: ArrayLike,
 
 
 ReconstructFn = Callable[[SamplingPattern, ArrayLike], BRDFTable]
+
+
+def sample_to_file(method: str, brdf: str, db: str | None, count: int, out: str,
+                   passes: int | None = None, **params: Any) -> SamplingResult:
+    """What ``brdfval sample --method M --brdf QUERY --db DIR --count N --out PATTERN.json`` does.
+
+    The query file is read, but the method sees it only through a `TableMeasurer` (the positions
+    it asks for). The query is excluded from the database when it is one of its materials (by
+    name). proposed1's adaptive patterns are computed once and cached next to the database
+    (`brdfval.sampling.pattern_store.default_store_root`).
+    """
+    from brdfval.data.database.store import load_database
+    from brdfval.data.formats import read_brdf
+    from brdfval.data.formats.pattern import write_pattern
+    from brdfval.sampling.pattern_store import AdaptivePatternStore, database_digest, default_store_root
+
+    query = read_brdf(brdf)
+    library = None
+    if method != "slices":
+        database = load_database(db)
+        store = AdaptivePatternStore(default_store_root(database.path), passes,
+                                     database_digest(database.path)[:12])
+        library = TemplateLibrary.from_database(database, pattern_source=store.source(database))
+    exclude = query.name if library is not None and query.name in library.names else None
+    result = select(method, TableMeasurer(query), library, int(count), exclude, **params)
+    write_pattern(result.pattern, out)
+    return result

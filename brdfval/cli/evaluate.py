@@ -1,0 +1,76 @@
+"""``brdfval evaluate``: the paper's comparison of sampling methods (Section 8, Figures 6 and 7)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from brdfval.cli import add_command
+
+__all__ = ["register"]
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from brdfval.data.database.store import default_database_path, load_database
+    from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
+
+    db = args.db
+    if db is None:
+        db = str(default_database_path(0))
+        load_database(None)  # builds the default database when missing
+    config = EvaluateConfig(
+        db=db, out=args.out, methods=args.methods, counts=args.counts, materials=args.materials,
+        passes=args.passes, proposed2_batch=args.proposed2_batch, oracle_candidates=args.oracle_candidates,
+        workers=args.workers, scheduler=args.scheduler,
+    )
+    stats = run_evaluate(config, progress=not args.quiet)
+    summary = json.loads((Path(args.out) / "summary.json").read_text(encoding="utf-8"))
+    print(f"{stats.executed} tasks run, {stats.cached} cached, {stats.failed} failed "
+          f"in {stats.wall_seconds:.1f} s; complete: {summary['complete']}")
+    counts = [str(c) for c in summary["counts"]]
+    print("mean PSNR [dB] (IS)  " + "  ".join(f"{c:>13}" for c in counts))
+    for m in summary["methods"]:
+        cells = []
+        for c in counts:
+            v, s = summary["mean_psnr"][m].get(c), summary["instability"][m].get(c)
+            cell = f"{'-' if v is None else f'{v:6.2f}'} ({'-' if s is None else f'{s:4.2f}'})"
+            cells.append(cell.rjust(13))
+        print(f"{m:<20} " + "  ".join(cells))
+    print(f"results in {args.out}")
+    return 0 if summary["complete"] else 1
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from brdfval.experiments.evaluate import ALL_METHODS, DEFAULT_METHODS
+
+    p = add_command(
+        subparsers, "evaluate",
+        help="cross-validate sampling methods on a database (the paper's Figures 6 and 7)",
+        example="brdfval evaluate --methods adaptive proposed1 lincomb --counts 297 1438 "
+                "--materials m076_fabric111 m003_carpet01 --out results/small",
+        description=(
+            "Every method x count x material: choose the pattern (the query read only where the method "
+            "asks), reconstruct, score the PSNR; template methods and lin.comb. leave the query out. "
+            "Writes results.csv, summary.json, patterns/ and figures/ under --out. Cached and "
+            "resumable: a rerun redoes nothing finished; a changed parameter re-runs only what "
+            f"depends on it. Methods: {', '.join(ALL_METHODS)}."
+        ),
+    )
+    p.add_argument("--db", default=None, help="database folder (default: the built-in database)")
+    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS), choices=ALL_METHODS,
+                   metavar="METHOD", help="methods to compare")
+    p.add_argument("--counts", nargs="+", type=int, default=[297, 466, 911, 1438, 2007], help="sample counts")
+    p.add_argument("--materials", nargs="+", default=None, help="query materials (default: all)")
+    p.add_argument("--out", required=True, help="results folder")
+    p.add_argument("--passes", type=int, default=None,
+                   help="Algorithm 1 refinement passes (default: its own)")
+    p.add_argument("--proposed2-batch", type=int, default=1,
+                   help="samples proposed2 adds per step (1 = paper)")
+    p.add_argument("--oracle-candidates", type=int, default=None,
+                   help="templates the oracle tries, nearest first (default: all)")
+    p.add_argument("--workers", type=int, default=2, help="local worker processes")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running Dask scheduler (tcp://host:8786); overrides --workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=_evaluate)
