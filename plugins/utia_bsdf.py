@@ -54,9 +54,11 @@ __all__ = ["bsdf_class", "PLUGIN_NAME", "N_VALUES"]
 PLUGIN_NAME = "utia"
 N_VALUES = int(np.prod(TABLE_SHAPE))
 _CHANNEL_STRIDE = N_DIRECTIONS * N_DIRECTIONS
+_N_NODES = _CHANNEL_STRIDE
 _THETA_STEP = math.radians(15.0)
 _PHI_STEP = 2.0 * math.pi / N_PHI
-_MAX_THETA_PARAM = math.radians(75.0)
+_N_CELLS = utia_sampling.N_CELLS
+_N_ROWS = utia_sampling.N_GRID_ROWS
 
 _classes: dict[str, type] = {}
 
@@ -133,15 +135,43 @@ def _define(mi: Any, dr: Any) -> type:
             self.m_flags = flags
 
         # --- set-up ---------------------------------------------------------------------
+        def _pack(self) -> None:
+            """Channel-last copy of the values padded to 4 floats per node, for packet gathers.
+
+            Built with drjit operations in JIT variants, so it stays attached to ``values``.
+            """
+            if dr.is_array_v(mi.Float):
+                flat = self.m_values.array
+                node = dr.arange(mi.UInt32, _N_NODES)
+                packed = dr.zeros(mi.Float, 4 * _N_NODES)
+                for c in range(3):
+                    dr.scatter(packed, dr.gather(mi.Float, flat, node + c * _CHANNEL_STRIDE), 4 * node + c)
+                dr.eval(packed)
+                self.m_packed = packed
+            else:
+                values = np.asarray(self.m_values.numpy(), dtype=np.float64).reshape(3, -1)
+                self.m_packed = np.ascontiguousarray(values.T)
+
         def _build_sampling(self, array: np.ndarray | None = None) -> None:
+            self._pack()
             if array is None:
                 array = np.asarray(self.m_values.numpy(), dtype=np.float64)
-            density = utia_sampling.sampling_density(array)
-            self.m_dist = mi.MarginalContinuous2D2(
-                density,
-                [utia_sampling.theta_param_values(), utia_sampling.phi_param_values()],
-                normalize=True,
-            )
+            tables = utia_sampling.sampling_tables(array)
+            self.m_density = self._buffer(tables.density)
+            self.m_cdf = self._buffer(tables.cdf)
+            self.m_total = self._buffer(tables.total)
+
+        @staticmethod
+        def _buffer(array: np.ndarray) -> Any:
+            """A flat float buffer for `_fetch`: ``mi.Float`` in JIT variants, numpy in scalar ones."""
+            return mi.Float(array) if dr.is_array_v(mi.Float) else np.asarray(array, dtype=np.float64)
+
+        @staticmethod
+        def _fetch(buf: Any, index: Any, active: Any) -> Any:
+            """``buf[index]`` where active, else 0 (``dr.gather``; plain indexing in scalar variants)."""
+            if dr.is_array_v(mi.Float):
+                return dr.gather(mi.Float, buf, index, active)
+            return float(buf[int(index)]) if active else 0.0
 
         def traverse(self, callback: Any) -> None:
             callback.put("values", self.m_values, mi.ParamFlags.Differentiable)
@@ -209,26 +239,67 @@ def _define(mi: Any, dr: Any) -> type:
             for c, wc in ((0, 1.0 - wtv), (1, wtv)):
                 for pv_, wd in ((pv0, 1.0 - wpv), (pv1, wpv)):
                     cols.append((N_PHI * (tv0 + c) + pv_, wc * wd))
-            buf = self.m_values.array
-            if dr.is_array_v(mi.Float):
-                def fetch(index):
-                    return dr.gather(mi.Float, buf, index, active)
-            else:  # scalar variants: plain indexing
-                def fetch(index):
-                    return float(buf[int(index)]) if active else 0.0
+            packed = self.m_packed
             r = mi.Float(0.0)
             g = mi.Float(0.0)
             b = mi.Float(0.0)
             for row, w_row in rows:
                 for col, w_col in cols:
-                    idx = row + col
                     w = w_row * w_col
-                    r += w * fetch(idx)
-                    g += w * fetch(idx + _CHANNEL_STRIDE)
-                    b += w * fetch(idx + 2 * _CHANNEL_STRIDE)
+                    if dr.is_array_v(mi.Float):  # one packet gather of the node's RGB(A)
+                        rgb = dr.gather(mi.Vector4f, packed, row + col, active)
+                        r += w * rgb.x
+                        g += w * rgb.y
+                        b += w * rgb.z
+                    elif active:
+                        rgb = packed[int(row + col)]
+                        r += w * float(rgb[0])
+                        g += w * float(rgb[1])
+                        b += w * float(rgb[2])
             inside = active & (theta_i <= dr.pi / 2) & (theta_v <= dr.pi / 2)
             value = dr.maximum(mi.Color3f(r, g, b), 0.0) * self.m_scale
             return dr.select(inside, value, 0.0)
+
+        def _incident_mixture(self, wi: Any, active: Any):
+            """The four incident nodes bracketing ``wi``, their bilinear weights and ``sum w_k T_k``.
+
+            The elevation is clamped to the grid for sampling, so the weights are convex.
+            """
+            theta_i, phi_i = self._angles(wi)
+            t = dr.minimum(theta_i * (1.0 / _THETA_STEP), float(N_THETA - 1))
+            lower = dr.minimum(dr.floor(t), float(N_THETA - 2))
+            wt = t - lower
+            ti0 = mi.UInt32(lower)
+            pi0, pi1, wp = self._bracket_phi(phi_i)
+            nodes = [N_PHI * ti0 + pi0, N_PHI * ti0 + pi1, N_PHI * (ti0 + 1) + pi0, N_PHI * (ti0 + 1) + pi1]
+            weights = [(1.0 - wt) * (1.0 - wp), (1.0 - wt) * wp, wt * (1.0 - wp), wt * wp]
+            mass = [w * self._fetch(self.m_total, n, active) for w, n in zip(weights, nodes, strict=True)]
+            return nodes, weights, mass
+
+        def _cell_coordinates(self, wo: Any):
+            """Cell ``(tcell, pcell)`` of ``wo`` and its position ``(x, y)`` in the cell's unit square.
+
+            ``x`` runs along the azimuth, ``y`` along ``u = sin^2 theta``.
+            """
+            theta_v, phi_v = self._angles(wo)
+            tcell = mi.UInt32(dr.clip(dr.floor(theta_v * (1.0 / _THETA_STEP)), 0.0, float(N_THETA - 1)))
+            pcell, pnext, x = self._bracket_phi(phi_v)
+            t0 = mi.Float(tcell) * _THETA_STEP
+            s0 = dr.sin(t0)
+            s1 = dr.sin(t0 + _THETA_STEP)
+            sin_v = dr.sin(theta_v)
+            y = dr.clip((sin_v * sin_v - s0 * s0) / (s1 * s1 - s0 * s0), 0.0, 1.0)
+            return tcell, pcell, pnext, x, y
+
+        def _corners(self, node: Any, tcell: Any, pcell: Any, pnext: Any, active: Any):
+            """Density values ``g`` at the four corners of a cell of ``node``: v00, v10, v01, v11."""
+            base = node * (_N_ROWS * N_PHI) + N_PHI * tcell
+            return (
+                self._fetch(self.m_density, base + pcell, active),
+                self._fetch(self.m_density, base + pnext, active),
+                self._fetch(self.m_density, base + N_PHI + pcell, active),
+                self._fetch(self.m_density, base + N_PHI + pnext, active),
+            )
 
         def _pdf_local(self, wi: Any, wo: Any, value: Any, active: Any):
             """Density of the sampling mixture, restricted to where the BRDF is non-zero.
@@ -240,17 +311,54 @@ def _define(mi: Any, dr: Any) -> type:
             """
             active = active & dr.any(value > 0)
             c = self.m_defensive
-            pdf = c * dr.maximum(wo.z, 0.0) * dr.inv_pi
+            cos_v = dr.maximum(wo.z, 0.0)
+            pdf = c * cos_v * dr.inv_pi
             if c < 1.0:
-                theta_i, phi_i = self._angles(wi)
-                theta_v, phi_v = self._angles(wo)
-                param = mi.Point2f(dr.minimum(theta_i, _MAX_THETA_PARAM), phi_i)
-                pos = mi.Point2f(dr.clip(phi_v * dr.inv_two_pi, 0.0, 1.0),
-                                 dr.clip(theta_v * (2.0 / dr.pi), 0.0, 1.0))
-                p_uv = self.m_dist.eval(pos, param, active)
-                sin_v = dr.maximum(dr.sin(theta_v), 1e-6)
-                pdf += (1.0 - c) * p_uv / (dr.pi * dr.pi * sin_v)
+                nodes, weights, mass = self._incident_mixture(wi, active)
+                tcell, pcell, pnext, x, y = self._cell_coordinates(wo)
+                g = mi.Float(0.0)
+                for node, w in zip(nodes, weights, strict=True):
+                    v00, v10, v01, v11 = self._corners(node, tcell, pcell, pnext, active)
+                    g += w * dr.lerp(dr.lerp(v00, v10, x), dr.lerp(v01, v11, x), y)
+                norm = mass[0] + mass[1] + mass[2] + mass[3]
+                pdf += (1.0 - c) * cos_v * g / dr.maximum(norm, 1e-30)
             return dr.select(active, pdf, 0.0)
+
+        def _sample_table(self, wi: Any, sample1: Any, sample2: Any, active: Any):
+            """A direction from the table part: node by mixture probability, cell by CDF search,
+            then a bilinear warp inside the cell."""
+            c = self.m_defensive
+            nodes, _, mass = self._incident_mixture(wi, active)
+            c0 = mass[0]
+            c1 = c0 + mass[1]
+            c2 = c1 + mass[2]
+            u = dr.clip((sample1 - c) * (1.0 / (1.0 - c)), 0.0, 1.0) * (c2 + mass[3])
+            node = dr.select(u < c2, nodes[2], nodes[3])
+            node = dr.select(u < c1, nodes[1], node)
+            node = dr.select(u < c0, nodes[0], node)
+            offset = node * _N_CELLS
+            x = sample2.x
+            index = dr.binary_search(
+                0, _N_CELLS - 1, lambda i: self._fetch(self.m_cdf, offset + i, active) <= x
+            )
+            index = dr.minimum(index, _N_CELLS - 1)
+            hi = self._fetch(self.m_cdf, offset + index, active)
+            lo = dr.select(index > 0, self._fetch(self.m_cdf, offset + index - 1, active & (index > 0)), 0.0)
+            ux = dr.clip((x - lo) / dr.maximum(hi - lo, 1e-12), 0.0, 1.0)
+            tcell = index // N_PHI
+            pcell = index - N_PHI * tcell
+            pnext = dr.select(pcell + 1 >= N_PHI, pcell + 1 - N_PHI, pcell + 1)
+            v00, v10, v01, v11 = self._corners(node, tcell, pcell, pnext, active)
+            point, _ = mi.warp.square_to_bilinear(v00, v10, v01, v11, mi.Point2f(ux, sample2.y))
+            phi = (mi.Float(pcell) + point.x) * _PHI_STEP + self.m_rotation
+            t0 = mi.Float(tcell) * _THETA_STEP
+            s0 = dr.sin(t0)
+            s1 = dr.sin(t0 + _THETA_STEP)
+            sin2 = dr.lerp(s0 * s0, s1 * s1, point.y)
+            sin_t = dr.safe_sqrt(sin2)
+            cos_t = dr.safe_sqrt(1.0 - sin2)
+            sin_p, cos_p = dr.sincos(phi)
+            return mi.Vector3f(sin_t * cos_p, sin_t * sin_p, cos_t)
 
         def _enabled(self, ctx: Any) -> bool:
             return ctx.is_enabled(mi.BSDFFlags.GlossyReflection, 0)
@@ -287,15 +395,8 @@ def _define(mi: Any, dr: Any) -> type:
             active = mi.Bool(active) & (wi.z > 0)
             wo = mi.warp.square_to_cosine_hemisphere(sample2)
             if self.m_defensive < 1.0:
-                theta_i, phi_i = self._angles(wi)
-                param = mi.Point2f(dr.minimum(theta_i, _MAX_THETA_PARAM), phi_i)
-                uv, _ = self.m_dist.sample(sample2, param, active)
-                theta_v = uv.y * (dr.pi / 2)
-                phi_v = uv.x * dr.two_pi + self.m_rotation
-                sin_t, cos_t = dr.sincos(theta_v)
-                sin_p, cos_p = dr.sincos(phi_v)
-                wo_table = mi.Vector3f(sin_t * cos_p, sin_t * sin_p, cos_t)
-                wo = dr.select(sample1 < self.m_defensive, wo, wo_table)
+                wo = dr.select(sample1 < self.m_defensive, wo,
+                               self._sample_table(wi, sample1, sample2, active))
             active &= wo.z > 0
             value = self._lookup(wi, wo, active) * wo.z
             pdf = self._pdf_local(wi, wo, value, active)

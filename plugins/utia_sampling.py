@@ -1,74 +1,88 @@
-"""Importance-sampling data built from a UTIA table (numpy, done once per table).
+"""Importance-sampling tables built from a UTIA table (numpy, done once per table).
 
-For every incident grid node ``(theta_i, phi_i)`` the outgoing hemisphere is parameterised by
-``x = phi_v / (2 pi)`` and ``y = theta_v / (pi / 2)`` and the density is tabulated on the view
-nodes as ``max(mean_rgb(f), 0) * cos(theta_v) * sin(theta_v)``: the BRDF of the table
-(Filip & Vavra 2014, Section 3, the 6x48x6x48 grid) times the cosine foreshortening and the
-solid-angle Jacobian of the ``(theta, phi)`` parameterisation. Mitsuba's
-``MarginalContinuous2D2`` interpolates these node densities bilinearly inside a slice and
-linearly across the two incident parameters, i.e. it samples the mixture of the bracketing
-incident nodes' distributions weighted by the interpolation weights, and reports the matching
-density.
+For every incident grid node ``(theta_i, phi_i)`` of the 6x48 grid (Filip & Vavra 2014,
+Section 3) the sampling density over outgoing directions is built from the node's slice of the
+table: ``g = max(mean_rgb(f), 0)`` at the view nodes (the 90-degree row extrapolated from 60 and
+75 degrees as the lookup does) plus a small floor, interpolated bilinearly in
+``(u, phi) = (sin^2 theta_v, phi_v)`` inside each of the 6x48 cells between view nodes
+(elevation cells [0, 15], ..., [75, 90] degrees). Because ``du dphi = 2 cos(theta) dw``, the
+density in solid angle is ``g(u, phi) cos(theta_v) / T`` with ``T = integral g du dphi / 2``
+(``T`` estimates the node's albedo ``integral f cos dw``). It is continuous, shaped like
+``f cos``, and sampled by choosing a cell from its discrete CDF (cell weight ``mean of the
+corners x dphi du / 2``) and then a point with ``mitsuba.warp.square_to_bilinear``.
+
+The plugin mixes the four incident nodes bracketing ``wi`` with probabilities proportional to
+their bilinear interpolation weight ``w_k`` times ``T_k``, so the mixture density is
+``cos(theta_v) sum_k w_k g_k / sum_k w_k T_k``: the interpolated BRDF shape.
+
+Mitsuba's ``MarginalContinuous2D2`` (bilinear, parameter-interpolated) fits this too, but its
+sampling was measured at about 5x the cost of a table lookup, which broke the render-time target;
+the per-node discrete CDFs here are searched with ``drjit.binary_search`` instead.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from brdfval.data.grid import N_PHI, N_THETA
 
-__all__ = [
-    "sampling_density",
-    "theta_param_values",
-    "phi_param_values",
-    "N_THETA_V_NODES",
-    "N_PHI_NODES",
-]
+__all__ = ["SamplingTables", "sampling_tables", "N_CELLS", "N_GRID_ROWS", "THETA_EDGES"]
 
-#: View elevation nodes of the density: 0, 15, ..., 75 and 90 degrees.
-N_THETA_V_NODES = N_THETA + 1
-#: Azimuth nodes including the periodic copy at 360 degrees.
-N_PHI_NODES = N_PHI + 1
+#: Cells per incident node: 6 elevation cells (the last [75, 90]) x 48 azimuth cells.
+N_CELLS = N_THETA * N_PHI
+#: View elevation rows of the density grid: 0, 15, ..., 90 degrees.
+N_GRID_ROWS = N_THETA + 1
+#: Elevation cell edges in radians: 0, 15, ..., 90 degrees.
+THETA_EDGES = np.radians(np.arange(N_THETA + 1) * 15.0)
 
 
-def theta_param_values() -> list[float]:
-    """Incident elevation parameter nodes in radians (0, 15, ..., 75 degrees)."""
-    return [float(x) for x in np.radians(np.arange(N_THETA) * 15.0)]
+@dataclass(frozen=True)
+class SamplingTables:
+    """Per-incident-node sampling data, flattened for ``dr.gather``.
 
-
-def phi_param_values() -> list[float]:
-    """Incident azimuth parameter nodes in radians, 0 to 360 degrees inclusive (49 nodes)."""
-    return [float(x) for x in np.radians(np.arange(N_PHI_NODES) * 7.5)]
-
-
-def sampling_density(values: NDArray) -> NDArray:
-    """Unnormalised sampling density per incident node, shape ``(6, 49, 7, 49)`` float32.
-
-    Parameters
+    Attributes
     ----------
-    values
-        Table values ``(3, 6, 48, 6, 48)`` (``[c][theta_i][phi_i][theta_v][phi_v]``).
+    density
+        ``(288 * 7 * 48,)`` float32 node values ``g`` at ``n * 336 + 48 * tv + pv`` for
+        incident node ``n = 48 * ti + pi`` and view row ``tv`` (0..6, 6 = 90 degrees).
+    cdf
+        ``(288 * 288,)`` float32 inclusive cumulative cell probabilities at
+        ``n * 288 + 48 * tcell + pcell`` (the last entry of each node is 1).
+    total
+        ``(288,)`` float32 ``T_n = integral g du dphi / 2``.
+    """
 
-    Returns
-    -------
-    ndarray
-        ``density[ti, pi, tv, pv]`` for incident node ``(ti, pi)`` (``pi = 48`` repeats 0) and
-        view node ``(tv, pv)`` with ``tv = 6`` the 90-degree node (density 0 there because of
-        the cosine) and ``pv = 48`` repeating 0. A small floor (1e-3 of the mean) keeps every
-        slice positive so that it can be normalised.
+    density: NDArray
+    cdf: NDArray
+    total: NDArray
+
+
+def sampling_tables(values: NDArray) -> SamplingTables:
+    """Sampling tables of a table ``(3, 6, 48, 6, 48)`` (see the module docstring).
+
+    The floor (1e-4 of the mean node value) keeps every node's distribution proper, so a table
+    with an all-zero slice is still sampled; the cosine lobe of the plugin's mixture covers
+    every direction anyway.
     """
     values = np.asarray(values, dtype=np.float64).reshape(3, N_THETA, N_PHI, N_THETA, N_PHI)
-    f = np.clip(values.mean(axis=0), 0.0, None)  # (6, 48, 6, 48)
-    theta_v = np.radians(np.arange(N_THETA_V_NODES) * 15.0)
-    jac = np.cos(theta_v) * np.sin(theta_v)
-    jac[-1] = 0.0
-    dens = np.zeros((N_THETA, N_PHI_NODES, N_THETA_V_NODES, N_PHI_NODES))
-    dens[:, :N_PHI, :N_THETA, :N_PHI] = f * jac[None, None, :N_THETA, None]
-    dens[:, :, :, N_PHI] = dens[:, :, :, 0]
-    dens[:, N_PHI] = dens[:, 0]
-    mean = float(dens.mean())
-    floor = 1e-3 * mean if mean > 0 else 1.0
-    # The floor keeps the cos*sin shape so that the density still vanishes at 90 degrees.
-    dens += floor * (jac[None, None, :, None] + 1e-3)
-    return np.ascontiguousarray(dens, dtype=np.float32)
+    f = values.mean(axis=0)  # (ti, pi, tv, pv)
+    extra = np.clip(2.0 * f[:, :, -1] - f[:, :, -2], 0.0, None)  # the 90-degree view row
+    g = np.concatenate([np.clip(f, 0.0, None), extra[:, :, None, :]], axis=2)  # (6, 48, 7, 48)
+    mean = float(g.mean())
+    g = g + (1e-4 * mean if mean > 0 else 1.0)
+    g_next = np.roll(g, -1, axis=3)
+    corners = 0.25 * (g[:, :, :-1] + g[:, :, 1:] + g_next[:, :, :-1] + g_next[:, :, 1:])
+    u = np.sin(THETA_EDGES) ** 2
+    half_area = 0.5 * (2.0 * np.pi / N_PHI) * (u[1:] - u[:-1])  # dphi du / 2 per elevation cell
+    weight = (corners * half_area[None, None, :, None]).reshape(N_THETA * N_PHI, N_CELLS)
+    total = weight.sum(axis=1)
+    cdf = np.cumsum(weight / total[:, None], axis=1)
+    cdf[:, -1] = 1.0
+    return SamplingTables(
+        density=np.ascontiguousarray(g, dtype=np.float32).ravel(),
+        cdf=np.ascontiguousarray(cdf, dtype=np.float32).ravel(),
+        total=np.ascontiguousarray(total, dtype=np.float32),
+    )
