@@ -26,6 +26,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.render",
     "brdfval.cli.preprocess",
     "brdfval.cli.evaluate",
+    "brdfval.cli.capture",
 )
 
 

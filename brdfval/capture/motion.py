@@ -1,0 +1,132 @@
+"""Motion-controller logic shared by the dialects: homing, limits, waiting, readback, recovery.
+
+A concrete driver (`brdfval.capture.zaber`, `brdfval.capture.grbl`) supplies four primitives;
+`MotionController.move_to` adds what a measurement needs (Section 3: positioning accuracy
+0.03 deg): refusing absolute moves before homing, software limits in degrees (checked before
+anything is sent), waiting for idle with a timeout, readback checked against the target within
+the rig's accuracy, and one recovery from lost steps (re-home, move again) before giving up.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from brdfval.capture.instrument import InstrumentError, MotionTimeout, ReadbackError
+from brdfval.capture.rig import Rig
+
+__all__ = ["MotionController"]
+
+
+class MotionController(ABC):
+    """A four-axis controller positioning the rig's axes (degrees, in the rig's axis order).
+
+    Parameters
+    ----------
+    rig
+        Axes, limits, accuracy and motion profiles.
+    motion_timeout_s
+        Wall-clock seconds a move may take beyond its modelled duration before `MotionTimeout`.
+    poll_s
+        Longest pause between status polls (polling starts at once and backs off to this).
+    """
+
+    def __init__(self, rig: Rig, motion_timeout_s: float = 30.0, poll_s: float = 0.05) -> None:
+        self.rig = rig
+        self.motion_timeout_s = float(motion_timeout_s)
+        self.poll_s = float(poll_s)
+        self.homed = False
+        self.recoveries: list[str] = []
+        self._last: NDArray | None = None
+
+    # --- primitives a dialect provides --------------------------------------------------------
+    @abstractmethod
+    def _start_home(self) -> None:
+        """Start homing every axis."""
+
+    @abstractmethod
+    def _start_moves(self, axes: list[int], targets_deg: NDArray) -> None:
+        """Start absolute moves of the listed axes (indices into the rig's axes)."""
+
+    @abstractmethod
+    def _poll(self) -> tuple[bool, NDArray]:
+        """One status exchange: (any axis moving, positions of all axes in degrees); raises on alarms."""
+
+    def _read_positions(self) -> NDArray:
+        """Current positions of all axes in degrees."""
+        return self._poll()[1]
+
+    def stop(self) -> None:  # noqa: B027 - optional for a dialect
+        """Stop all motion (best effort)."""
+
+    def close(self) -> None:  # noqa: B027
+        """Release the port."""
+
+    # --- public operations --------------------------------------------------------------------
+    def wait_idle(self, timeout_s: float) -> NDArray:
+        """Poll until no axis moves and return the positions; `MotionTimeout` after ``timeout_s`` s."""
+        deadline = time.monotonic() + timeout_s
+        pause = 0.0
+        while True:
+            busy, positions = self._poll()
+            if not busy:
+                return positions
+            if time.monotonic() > deadline:
+                self.stop()
+                raise MotionTimeout(
+                    f"axes still busy {timeout_s:.1f} s after the move started (stalled or blocked axis); "
+                    "motion stopped"
+                )
+            if pause:
+                time.sleep(pause)
+            pause = min(self.poll_s, max(2 * pause, 0.001))
+
+    def home(self) -> None:
+        """Home all axes (required before absolute moves) and wait for the end of it."""
+        self._start_home()
+        self._last = self.wait_idle(self.motion_timeout_s + 600.0 / min(a.max_speed for a in self.rig.axes))
+        self.homed = True
+
+    def positions(self) -> NDArray:
+        """Current axis positions (degrees), read back from the controller."""
+        return self._read_positions()
+
+    def move_to(self, target_deg: ArrayLike) -> NDArray:
+        """Move to absolute axis positions and return the checked readback.
+
+        Axes already at their target are not commanded. A readback off by more than the rig's
+        accuracy (lost steps) is recovered once by re-homing and moving again; a second miss
+        raises `ReadbackError`.
+        """
+        if not self.homed:
+            raise InstrumentError("absolute move requested before homing; call home() first")
+        target = np.asarray(target_deg, dtype=np.float64).reshape(4)
+        for k, axis in enumerate(self.rig.axes):
+            axis.check(target[k])
+        for attempt in range(2):
+            current = self._last if self._last is not None else self._read_positions()
+            moving = [k for k in range(4) if abs(current[k] - target[k]) > 1e-9]
+            if moving:
+                self._start_moves(moving, target[moving])
+                expected = float(self.rig.move_time(current, target))
+                readback = self.wait_idle(self.motion_timeout_s + 2.0 * expected)
+            else:
+                readback = self._read_positions()
+            err = np.abs(readback - self.rig.quantise(target))
+            if np.all(err <= self.rig.accuracy_deg):
+                self._last = readback
+                return readback
+            worst = int(np.argmax(err))
+            message = (
+                f"axis {self.rig.axes[worst].name!r} read back {readback[worst]:.4f} deg for target "
+                f"{target[worst]:.4f} deg (off by {err[worst]:.4f} > accuracy {self.rig.accuracy_deg} deg)"
+            )
+            if attempt == 0:
+                self.recoveries.append("lost steps: " + message + "; re-homed and moved again")
+                self.home()
+                continue
+            raise ReadbackError(message + " after re-homing")
+        raise AssertionError("unreachable")

@@ -1,0 +1,296 @@
+"""Goniometer model: named axes, kinematics, limits, forbidden zones and motion profiles.
+
+The default rig follows the paper's device (Filip & Vavra 2014, Section 3): a light arm and a
+camera arm positioned independently over a rotating sample platform, all rotation axes meeting
+at the sample surface, positioning accuracy 0.03 degrees. Four axes, all in degrees:
+
+``platform``
+    rotation of the specimen about its normal (counter-clockwise seen from above).
+``light_elevation``
+    zenith angle of the light arm (0 = above the sample).
+``light_azimuth``
+    azimuth of the light arm's plane about the vertical, relative to the camera arm's plane.
+``camera_elevation``
+    zenith angle of the camera arm, which moves in a fixed vertical plane (world azimuth 0).
+
+Kinematics: a direction of world azimuth ``w`` has specimen azimuth ``w - platform``, so the
+camera (world azimuth 0) sees ``phi_v = -platform`` and the light ``phi_i = light_azimuth -
+platform``. Hence ``platform = -phi_v`` and ``light_azimuth = phi_i - phi_v``, both wrapped into
+their axis ranges. At ``theta_v = 0`` the platform angle is free and set to 0; at ``theta_i = 0``
+the light azimuth is free and set to 0.
+
+Forbidden zone: the light arm shadows (or hits) the camera arm when the angle between the light
+and camera directions is below ``min_separation_deg``. Such a pair is measured with the light
+nudged along its elevation axis until the separation is exactly the minimum (the nominal grid
+position keeps its label; the nudge is recorded in the plan).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomllib
+from numpy.typing import ArrayLike, NDArray
+
+from brdfval.errors import BRDFFormatError, BRDFValueError
+
+__all__ = ["Axis", "Rig", "travel_time", "separation_deg", "DEFAULT_AXES"]
+
+
+def travel_time(distance: ArrayLike, max_speed: ArrayLike, accel: ArrayLike) -> NDArray:
+    """Time of a point-to-point move with a trapezoidal velocity profile (vectorised).
+
+    A move of length ``d`` accelerates at ``a`` up to ``v`` and decelerates symmetrically:
+    ``t = 2 sqrt(d / a)`` when ``d < v^2 / a`` (a triangular profile), else ``d / v + v / a``.
+    """
+    d = np.abs(np.asarray(distance, dtype=np.float64))
+    v = np.asarray(max_speed, dtype=np.float64)
+    a = np.asarray(accel, dtype=np.float64)
+    # triangular profile below d = v^2 / a, trapezoidal above; one sqrt over the clipped distance
+    d_tri = np.minimum(d, v * v / a)
+    return 2.0 * np.sqrt(d_tri / a) + (d - d_tri) / v
+
+
+def separation_deg(theta_i: ArrayLike, light_azimuth: ArrayLike, theta_v: ArrayLike) -> NDArray:
+    """Angle (degrees) between the light and camera directions given zenith angles and relative azimuth."""
+    ti, a, tv = (np.radians(np.asarray(x, dtype=np.float64)) for x in (theta_i, light_azimuth, theta_v))
+    c = np.cos(ti) * np.cos(tv) + np.sin(ti) * np.sin(tv) * np.cos(a)
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One motorised rotation axis.
+
+    Parameters
+    ----------
+    name
+        Axis name used in plans and journals.
+    min_deg, max_deg
+        Software limits in degrees (moves outside are refused before anything is sent).
+    max_speed
+        Top speed, degrees per second.
+    accel
+        Acceleration (and deceleration), degrees per second squared.
+    steps_per_degree
+        Controller units per degree (Zaber microsteps; GRBL uses degrees directly).
+    address
+        Zaber axis number on the controller (1-based).
+    letter
+        GRBL axis letter (X, Y, Z, A).
+    """
+
+    name: str
+    min_deg: float
+    max_deg: float
+    max_speed: float
+    accel: float
+    steps_per_degree: float = 1.0 / 0.000234375
+    address: int = 1
+    letter: str = "X"
+
+    def check(self, value: ArrayLike) -> None:
+        """Raise `BRDFValueError` naming the axis when a target is outside its software limits."""
+        v = np.asarray(value, dtype=np.float64)
+        bad = (v < self.min_deg - 1e-9) | (v > self.max_deg + 1e-9)
+        if np.any(bad):
+            raise BRDFValueError(
+                f"axis {self.name!r}: target {float(np.ravel(v[bad])[0]):.4f} deg is outside its "
+                f"software limits [{self.min_deg}, {self.max_deg}]"
+            )
+
+
+DEFAULT_AXES: tuple[Axis, ...] = (
+    Axis("platform", -180.0, 180.0, 20.0, 20.0, address=1, letter="X"),
+    Axis("light_elevation", 0.0, 85.0, 6.0, 4.0, address=2, letter="Y"),
+    Axis("light_azimuth", -180.0, 180.0, 6.0, 4.0, address=3, letter="Z"),
+    Axis("camera_elevation", 0.0, 85.0, 4.0, 3.0, address=4, letter="A"),
+)
+
+
+@dataclass(frozen=True)
+class Rig:
+    """A gonioreflectometer: its axes, accuracy, forbidden zone and timing.
+
+    Parameters
+    ----------
+    axes
+        The four axes, in the order platform, light elevation, light azimuth, camera elevation
+        (the kinematic roles; names may differ on another rig).
+    accuracy_deg
+        Positioning accuracy: readback must match the target within it (0.03 deg, Section 3).
+    min_separation_deg
+        Smallest angle between light and camera directions (the arms' forbidden zone).
+    settle_s
+        Settling time after every move before a capture.
+    readout_s
+        Camera readout time per frame, added to each exposure.
+    light_distance_m, camera_distance_m
+        Arm lengths (1.1 m and 2.1 m in the paper); the light's inverse-square falloff uses the
+        first.
+    name
+        Rig name.
+    """
+
+    axes: tuple[Axis, ...] = DEFAULT_AXES
+    accuracy_deg: float = 0.03
+    min_separation_deg: float = 3.0
+    settle_s: float = 0.3
+    readout_s: float = 0.12
+    light_distance_m: float = 1.1
+    camera_distance_m: float = 2.1
+    name: str = "utia-like"
+    extra: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        if len(self.axes) != 4:
+            raise BRDFValueError(f"rig {self.name!r} has {len(self.axes)} axes; the kinematics need 4")
+        for a in self.axes:
+            if not (a.max_speed > 0 and a.accel > 0 and a.max_deg > a.min_deg):
+                raise BRDFValueError(f"rig {self.name!r}: axis {a.name!r} has a bad speed, accel or range")
+
+    # --- construction ----------------------------------------------------------------------
+    @classmethod
+    def default(cls) -> Rig:
+        """The default rig, modelled on the paper's (Section 3)."""
+        return cls()
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str]) -> Rig:
+        """Rig from a JSON or TOML file: top-level rig fields plus an ``axes`` list of tables.
+
+        Fields left out take the default rig's values; an axis entry needs at least ``name``.
+        """
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise BRDFFormatError(path, f"cannot be read ({exc.strerror or exc})") from exc
+        try:
+            doc = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
+        except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+            raise BRDFFormatError(path, f"is not a valid rig file ({exc})") from exc
+        try:
+            return cls.from_dict(doc)
+        except (TypeError, KeyError, BRDFValueError) as exc:
+            raise BRDFFormatError(path, f"does not describe a rig ({exc})") from exc
+
+    @classmethod
+    def from_dict(cls, doc: dict[str, Any]) -> Rig:
+        """Rig from a mapping (the form `to_dict` writes)."""
+        doc = dict(doc)
+        axes_doc = doc.pop("axes", None)
+        axes = DEFAULT_AXES
+        if axes_doc is not None:
+            defaults = {a.name: a for a in DEFAULT_AXES}
+            built = []
+            for i, entry in enumerate(axes_doc):
+                base = defaults.get(entry.get("name"), DEFAULT_AXES[i] if i < 4 else DEFAULT_AXES[0])
+                built.append(replace(base, **entry))
+            axes = tuple(built)
+        known = {f for f in cls.__dataclass_fields__ if f != "axes"}
+        unknown = set(doc) - known
+        if unknown:
+            raise BRDFValueError(f"unknown rig fields {sorted(unknown)}")
+        return cls(axes=axes, **doc)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["axes"] = [asdict(a) for a in self.axes]
+        return d
+
+    # --- geometry ----------------------------------------------------------------------------
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.axes)
+
+    def axis_positions(self, directions_deg: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Axis positions (degrees) for directions ``(n, 4)`` = ``(theta_i, phi_i, theta_v, phi_v)``.
+
+        Returns
+        -------
+        positions
+            ``(n, 4)`` in the order of `axes`.
+        nudged
+            ``(n,)`` bool: the pair lay in the forbidden zone and the light elevation was moved.
+
+        Raises
+        ------
+        BRDFValueError
+            A direction no axis setting reaches (beyond an elevation limit).
+        """
+        d = np.asarray(directions_deg, dtype=np.float64).reshape(-1, 4)
+        ti, pi, tv, pv = d.T
+        platform = np.where(tv < 1e-9, 0.0, _wrap180(-pv))
+        lazim = np.where(ti < 1e-9, 0.0, _wrap180(pi + np.where(tv < 1e-9, 0.0, -pv)))
+        light_el = ti.copy()
+        sep = separation_deg(ti, lazim, tv)
+        nudged = sep < self.min_separation_deg - 1e-9
+        if np.any(nudged):
+            light_el[nudged] = self._nudge(ti[nudged], lazim[nudged], tv[nudged])
+        pos = np.stack([platform, light_el, lazim, tv], axis=1)
+        for k, axis in enumerate(self.axes):
+            axis.check(pos[:, k])
+        return pos, nudged
+
+    def _nudge(self, ti: NDArray, lazim: NDArray, tv: NDArray) -> NDArray:
+        """Light elevation moved (up, or down near the top limit) to the minimum separation."""
+        top = self.axes[1].max_deg
+        target = self.min_separation_deg
+        out = ti.copy()
+        for sign in (1.0, -1.0):
+            lo = np.zeros_like(ti)
+            hi = np.full_like(ti, 2.0 * target + 1.0)
+            for _ in range(40):  # vectorised bisection on the nudge size
+                mid = 0.5 * (lo + hi)
+                ok = separation_deg(np.abs(ti + sign * mid), lazim, tv) >= target
+                hi = np.where(ok, mid, hi)
+                lo = np.where(ok, lo, mid)
+            cand = ti + sign * hi
+            fits = (cand <= top) & (cand >= 0.0)
+            take = fits & (out == ti)
+            out = np.where(take, cand, out)
+        return out
+
+    def directions(self, positions: ArrayLike) -> NDArray:
+        """Specimen-frame directions ``(n, 4)`` in degrees seen at axis positions ``(n, 4)`` (inverse map)."""
+        p = np.asarray(positions, dtype=np.float64).reshape(-1, 4)
+        platform, light_el, lazim, cam_el = p.T
+        phi_v = np.mod(-platform, 360.0)
+        phi_i = np.mod(lazim - platform, 360.0)
+        return np.stack([light_el, phi_i, cam_el, phi_v], axis=1)
+
+    # --- timing ------------------------------------------------------------------------------
+    @property
+    def speeds(self) -> NDArray:
+        return np.array([a.max_speed for a in self.axes])
+
+    @property
+    def accels(self) -> NDArray:
+        return np.array([a.accel for a in self.axes])
+
+    def move_time(self, start: ArrayLike, end: ArrayLike) -> NDArray:
+        """Duration of simultaneous moves from ``start`` to ``end`` (``(..., 4)`` degrees).
+
+        All axes move at once; the move lasts as long as its slowest axis plus the settling time
+        (no settling when nothing moves).
+        """
+        d = np.abs(np.asarray(end, dtype=np.float64) - np.asarray(start, dtype=np.float64))
+        t = travel_time(d, self.speeds, self.accels).max(axis=-1)
+        return np.where(t > 0, t + self.settle_s, 0.0)
+
+    def quantise(self, positions: ArrayLike) -> NDArray:
+        """Positions rounded to each axis's controller units (what the hardware can reach)."""
+        p = np.asarray(positions, dtype=np.float64)
+        spd = np.array([a.steps_per_degree for a in self.axes])
+        return np.rint(p * spd) / spd
+
+
+def _wrap180(x: ArrayLike) -> NDArray:
+    """Angles wrapped into [-180, 180)."""
+    return np.mod(np.asarray(x, dtype=np.float64) + 180.0, 360.0) - 180.0

@@ -1,0 +1,516 @@
+"""`capture run` and `capture resume`: measure a plan (or a live method) into a resumable RUN_DIR.
+
+A run (Section 3 of the paper: HDR captures, calibration, foreshortening compensation,
+reciprocity) goes:
+
+1. home the axes; dark frames (light off) and a white reference for every HDR bracket;
+2. for each sample: move (readback checked), capture every bracket, append the frames to the
+   journal (flushed and fsynced before the next move);
+3. white reference and dark frames again; convert (`brdfval.capture.calibration`), enforce
+   reciprocity and build the full table (`brdfval.capture.assemble`).
+
+Samples come from a `SampleSource`: `FixedPattern` replays a plan's optimised order; a live method
+(for example `brdfval.sampling.measurement.StepSource` around *proposed2*) is asked for its next
+grid positions from the values measured so far, and each batch is ordered by the planner from
+the current axis position. `resume_capture` reopens the journal, re-homes, takes fresh references
+and continues with the samples not yet journaled (a live method is replayed with the values it
+was given); the result is computed from the journal alone, so a resumed run gives the same table
+as an uninterrupted one when the instrument reads the same.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from brdfval.capture.assemble import table_from_bonn, table_from_grid_samples
+from brdfval.capture.calibration import UNITS, Calibration
+from brdfval.capture.camera import Camera, RemoteSimCamera, SimulatedCamera, roi_stats
+from brdfval.capture.instrument import InstrumentError
+from brdfval.capture.journal import JOURNAL_NAME, Journal
+from brdfval.capture.light import GrblLaserLight, Light, ZaberLamp
+from brdfval.capture.motion import MotionController
+from brdfval.capture.planner import (
+    CapturePlan,
+    grid_directions,
+    order_moves,
+    read_plan,
+    sample_key,
+    write_plan,
+)
+from brdfval.capture.rig import Rig
+from brdfval.data.formats import write_brdf
+from brdfval.data.formats._atomic import write_text_atomic
+from brdfval.data.table import BRDFTable
+from brdfval.errors import BRDFValError, BRDFValueError
+
+__all__ = [
+    "SampleSource",
+    "FixedPattern",
+    "Instrument",
+    "connect",
+    "run_capture",
+    "resume_capture",
+    "results_from_journal",
+    "RunResult",
+]
+
+
+class SampleSource(Protocol):
+    """Where the next samples come from.
+
+    ``next_positions(measured)`` gets the BRDF values ``(n, 3)`` of the positions it returned
+    last (``None`` on the first call) and returns the next ``(n, 4)`` grid positions, or ``None``
+    when done (the interface of `brdfval.sampling.measurement.StepSource`).
+    """
+
+    def next_positions(self, measured: NDArray | None) -> NDArray | None: ...
+
+
+class FixedPattern:
+    """A plan's samples, all at once in the plan's (optimised) order."""
+
+    def __init__(self, plan: CapturePlan) -> None:
+        self.plan = plan
+        self._given = False
+
+    def next_positions(self, measured: NDArray | None = None) -> NDArray | None:
+        if self._given:
+            return None
+        self._given = True
+        return self.plan.grid
+
+
+@dataclass
+class Instrument:
+    """The connected rig: motion controller, light, camera (and the simulator, when simulated)."""
+
+    motion: MotionController
+    light: Light
+    camera: Camera
+    sim: Any = None
+    description: dict[str, Any] = field(default_factory=dict)
+
+    def close(self) -> None:
+        self.motion.close()
+        close = getattr(self.camera, "close", None)
+        if close:
+            close()
+
+
+def connect(
+    port: str,
+    rig: Rig,
+    dialect: str = "zaber",
+    camera_port: str | None = None,
+    light_port: str | None = None,
+    timeout: float = 0.5,
+    retries: int = 3,
+    motion_timeout_s: float = 30.0,
+) -> Instrument:
+    """Connect to a rig: motion (and by default the light) on ``port``, camera on ``camera_port``.
+
+    ``port`` may be a device path or any pyserial URL; for ``sim://NAME`` the in-process
+    simulator's camera is used unless ``camera_port`` says otherwise. ``camera_port`` names the
+    simulator's camera pty (a real camera plugs in through `Instrument` directly).
+    """
+    from brdfval.capture.grbl import GrblConnection, GrblMotion
+    from brdfval.capture.simulator import registry
+    from brdfval.capture.zaber import ZaberConnection, ZaberMotion
+
+    if dialect == "zaber":
+        conn = ZaberConnection(port, timeout=timeout, retries=retries)
+        motion: MotionController = ZaberMotion(conn, rig, motion_timeout_s=motion_timeout_s)
+        light_conn = (
+            conn if light_port is None else ZaberConnection(light_port, timeout=timeout, retries=retries)
+        )
+        light: Light = ZaberLamp(light_conn)
+    elif dialect == "grbl":
+        conn = GrblConnection(port, timeout=timeout, retries=retries)
+        motion = GrblMotion(conn, rig, motion_timeout_s=motion_timeout_s)
+        light_conn = (
+            conn if light_port is None else GrblConnection(light_port, timeout=timeout, retries=retries)
+        )
+        light = GrblLaserLight(light_conn)
+    else:
+        raise BRDFValueError(f"dialect {dialect!r}: expected 'zaber' or 'grbl'")
+    sim = registry.get(port.split("://", 1)[1]) if port.startswith("sim://") else None
+    if camera_port:
+        camera: Camera = RemoteSimCamera(camera_port)
+    elif sim is not None:
+        camera = SimulatedCamera(sim)
+    else:
+        raise BRDFValueError("no camera: give camera_port (the simulator's camera pty) or a sim:// port")
+    return Instrument(
+        motion,
+        light,
+        camera,
+        sim,
+        {"port": port, "dialect": dialect, "camera_port": camera_port, "light_port": light_port},
+    )
+
+
+@dataclass
+class RunResult:
+    """What a finished run produced."""
+
+    table: BRDFTable
+    directions: NDArray
+    values: NDArray
+    summary: dict[str, Any]
+    run_dir: Path
+
+
+class _Runner:
+    def __init__(self, plan: CapturePlan, instrument: Instrument, journal: Journal, progress: bool) -> None:
+        self.plan, self.inst, self.journal, self.progress = plan, instrument, journal, progress
+        self.rig = plan.rig
+        samples = journal.of_type("sample")
+        self.done = {r["key"]: r for r in samples}
+        self.segment = len(journal.of_type("segment"))
+        self.t_model = max((r.get("t_model", 0.0) for r in journal.records), default=0.0)
+        self.pos = np.array([a.min_deg for a in self.rig.axes])
+        self.seq = len(samples)
+        self.calibration: Calibration | None = None
+
+    # --- instrument steps ------------------------------------------------------------------
+    def _move(self, target: NDArray) -> NDArray:
+        self.t_model += float(self.rig.move_time(self.pos, target))
+        readback = self.inst.motion.move_to(target)
+        self.pos = np.asarray(target, dtype=np.float64)
+        for message in self.inst.motion.recoveries:
+            self.journal.append({"type": "recovery", "message": message, "t_model": self.t_model})
+        self.inst.motion.recoveries.clear()
+        return readback
+
+    def _frames(self, roi: str, lit: bool = True) -> tuple[list, list]:
+        cam = self.inst.camera
+        means, sats = [None] * len(self.plan.brackets), [None] * len(self.plan.brackets)
+        order = list(range(len(self.plan.brackets)))
+        if self.seq % 2:  # alternate the bracket order: one light change per sample, not two
+            order.reverse()
+        for b in order:
+            intensity, exposure = self.plan.brackets[b]
+            if lit:
+                self.inst.light.set_intensity(intensity)
+            cam.set_exposure(exposure)
+            m, s = roi_stats(cam.capture(), cam.rois[roi], cam.full_scale)
+            means[b] = [float(x) for x in m]
+            sats[b] = [float(x) for x in s]
+            self.t_model += exposure + self.rig.readout_s
+        return means, sats
+
+    def references(self, stage: str) -> None:
+        """Dark frames (light off) and the white reference, journaled."""
+        light = self.inst.light
+        light.off()
+        means, sats = self._frames("sample", lit=False)
+        self.journal.append(
+            {
+                "type": "dark",
+                "stage": stage,
+                "segment": self.segment,
+                "t_model": self.t_model,
+                "frames": means,
+                "saturated": sats,
+            }
+        )
+        target, _ = self.rig.axis_positions([self.plan.white_geometry])
+        readback = self._move(self.rig.quantise(target[0]))
+        light.on()
+        means, sats = self._frames("white")
+        self.journal.append(
+            {
+                "type": "white",
+                "stage": stage,
+                "segment": self.segment,
+                "t_model": self.t_model,
+                "direction": [float(x) for x in self.rig.directions(readback)[0]],
+                "frames": means,
+                "saturated": sats,
+            }
+        )
+        self.calibration = None
+
+    def _calibration(self) -> Calibration:
+        if self.calibration is None:
+            self.calibration = Calibration(
+                self.journal.of_type("dark"),
+                self.journal.of_type("white"),
+                self.plan.brackets,
+                self.plan_white_reflectance,
+            )
+        return self.calibration
+
+    plan_white_reflectance = 0.99
+
+    def capture(
+        self, direction: NDArray, grid: NDArray, target: NDArray, nudged: bool, feed: bool
+    ) -> NDArray | None:
+        readback = self._move(target)
+        means, sats = self._frames("sample")
+        actual = self.rig.directions(readback)[0]
+        rec = {
+            "type": "sample",
+            "seq": self.seq,
+            "segment": self.segment,
+            "key": sample_key(direction),
+            "direction": [float(x) for x in direction],
+            "grid": [int(x) for x in grid],
+            "target": [float(x) for x in target],
+            "readback": [float(x) for x in readback],
+            "actual": [float(x) for x in actual],
+            "nudged": bool(nudged),
+            "t_model": self.t_model,
+            "frames": means,
+            "saturated": sats,
+        }
+        value = None
+        if feed:
+            value, _ = self._calibration().brdf([means], [sats], [actual], [self.t_model])
+            value = value[0]
+            rec["fed"] = [float(x) for x in value]
+        self.journal.append(rec)
+        self.done[rec["key"]] = rec
+        self.seq += 1
+        return value
+
+    # --- the loop ----------------------------------------------------------------------------
+    def run(self, source: SampleSource) -> None:
+        inst = self.inst
+        self.journal.append(
+            {
+                "type": "segment",
+                "segment": self.segment,
+                "t_model": self.t_model,
+                "resumed_with": len(self.done),
+                "t_wall": time.time(),
+            }
+        )
+        inst.motion.home()
+        self.pos = np.array([a.min_deg for a in self.rig.axes])
+        self.t_model += 5.0
+        self.references("start")
+        if isinstance(source, FixedPattern):
+            self._run_plan()
+        else:
+            self._run_live(source)
+        self.references("end")
+        inst.light.off()
+        self.journal.append({"type": "end", "t_model": self.t_model, "t_wall": time.time()})
+
+    def _bar(self, total: int | None, initial: int):
+        return tqdm(
+            total=total,
+            initial=initial,
+            unit="sample",
+            desc="capture",
+            disable=not self.progress,
+            dynamic_ncols=True,
+            smoothing=0.05,
+        )
+
+    def _run_plan(self) -> None:
+        plan = self.plan
+        keys = plan.sample_keys()
+        todo = [i for i, k in enumerate(keys) if k not in self.done]
+        step = (
+            plan.rig.move_time(np.concatenate([[plan.axes[0]], plan.axes[:-1]]), plan.axes) + plan.capture_s
+        )
+        left = np.cumsum(step[::-1])[::-1]
+        with self._bar(plan.count, plan.count - len(todo)) as bar:
+            for i in todo:
+                self.capture(plan.directions[i], plan.grid[i], plan.axes[i], bool(plan.nudged[i]), feed=False)
+                bar.update(1)
+                bar.set_postfix_str(f"instrument time left ~{left[i] / 3600:.2f} h", refresh=False)
+
+    def _run_live(self, source: SampleSource) -> None:
+        measured: NDArray | None = None
+        with self._bar(None, len(self.done)) as bar:
+            while True:
+                positions = source.next_positions(measured)
+                if positions is None:
+                    return
+                grid = np.asarray(positions, dtype=np.int64).reshape(-1, 4)
+                dirs = grid_directions(grid)
+                keys = [sample_key(d) for d in dirs]
+                values = np.zeros((len(grid), 3))
+                missing = [j for j, k in enumerate(keys) if k not in self.done]
+                seen: set[str] = set()
+                for j, k in enumerate(keys):
+                    if k in self.done and j not in missing:
+                        values[j] = self.done[k].get("fed", [0.0, 0.0, 0.0])
+                if missing:
+                    sub = [j for j in missing if not (keys[j] in seen or seen.add(keys[j]))]
+                    axes, nudged = self.rig.axis_positions(dirs[sub])
+                    axes = self.rig.quantise(axes)
+                    order = order_moves(self.rig, axes, self.pos)
+                    for o in order:
+                        j = sub[o]
+                        values[j] = self.capture(dirs[j], grid[j], axes[o], bool(nudged[o]), feed=True)
+                        bar.update(1)
+                    for j in missing:
+                        values[j] = self.done[keys[j]]["fed"]
+                measured = values
+
+
+def _white_reflectance(run_dir: Path) -> float:
+    meta = json.loads((run_dir / "run.json").read_text())
+    return float(meta.get("white_reflectance", 0.99))
+
+
+def results_from_journal(
+    run_dir: str | Path, plan: CapturePlan | None = None
+) -> tuple[BRDFTable, NDArray, NDArray, dict]:
+    """The table, directions and BRDF values computed from a run's journal alone."""
+    run_dir = Path(run_dir)
+    plan = plan or read_plan(run_dir / "plan.json")
+    journal = Journal(run_dir / JOURNAL_NAME)
+    try:
+        records = journal.records
+    finally:
+        journal.close()
+    samples = sorted((r for r in records if r["type"] == "sample"), key=lambda r: r["seq"])
+    calib = Calibration(
+        [r for r in records if r["type"] == "dark"],
+        [r for r in records if r["type"] == "white"],
+        plan.brackets,
+        _white_reflectance(run_dir),
+    )
+    values, clipped = calib.brdf(
+        [r["frames"] for r in samples],
+        [r["saturated"] for r in samples],
+        [r["actual"] for r in samples],
+        [r["t_model"] for r in samples],
+    )
+    directions = np.array([r["direction"] for r in samples], dtype=np.float64).reshape(-1, 4)
+    grid = np.array([r["grid"] for r in samples], dtype=np.int64).reshape(-1, 4)
+    name = f"captured_{plan.source_material or plan.method}"
+    if plan.kind == "bonn":
+        table = table_from_bonn(directions, values, name=name)
+    else:
+        table = table_from_grid_samples(grid, values, name=name)
+    table.metadata.update(units=UNITS, samples=len(samples), method=plan.method)
+    info = {
+        "samples": len(samples),
+        "saturated_samples": int(clipped.any(axis=1).sum()),
+        "nudged_samples": int(sum(r["nudged"] for r in samples)),
+        "segments": sum(r["type"] == "segment" for r in records),
+        "recoveries": [r["message"] for r in records if r["type"] == "recovery"],
+        "instrument_time_s": max((r.get("t_model", 0.0) for r in records), default=0.0),
+        "white_references": len(calib.t),
+        "units": UNITS,
+    }
+    return table, directions, values, info
+
+
+def _finish(run_dir: Path, plan: CapturePlan, instrument: Instrument, wall: float) -> RunResult:
+    table, directions, values, info = results_from_journal(run_dir, plan)
+    write_brdf(table, run_dir / "table.bin")
+    np.savez(run_dir / "samples.npz", directions=directions, values=values)
+    info.update(wall_s=wall, planned_s=plan.estimate.get("planned_s"))
+    if instrument.sim is not None:
+        info["simulator_clock_s"] = instrument.sim.clock.now
+    write_text_atomic(run_dir / "summary.json", json.dumps(info, indent=2) + "\n")
+    return RunResult(table, directions, values, info, run_dir)
+
+
+def _execute(
+    plan: CapturePlan,
+    instrument: Instrument,
+    run_dir: Path,
+    source: SampleSource | None,
+    progress: bool,
+    white_reflectance: float,
+    durable: bool = True,
+) -> RunResult:
+    journal = Journal(run_dir / JOURNAL_NAME, durable=durable)
+    t0 = time.monotonic()
+    try:
+        runner = _Runner(plan, instrument, journal, progress)
+        runner.plan_white_reflectance = white_reflectance
+        try:
+            runner.run(source or FixedPattern(plan))
+        except (InstrumentError, BRDFValError, KeyboardInterrupt) as exc:
+            message = str(exc) or type(exc).__name__
+            journal.append(
+                {
+                    "type": "error",
+                    "error": type(exc).__name__,
+                    "message": message,
+                    "t_model": runner.t_model,
+                    "t_wall": time.time(),
+                }
+            )
+            if isinstance(exc, InstrumentError):
+                raise type(exc)(
+                    f"{message}; the journal in {run_dir} is intact: continue with "
+                    f"`brdfval capture resume {run_dir}`"
+                ) from exc
+            raise
+    finally:
+        journal.close()
+    return _finish(run_dir, plan, instrument, time.monotonic() - t0)
+
+
+def run_capture(
+    plan: CapturePlan,
+    instrument: Instrument,
+    run_dir: str | Path,
+    source: SampleSource | None = None,
+    progress: bool = False,
+    white_reflectance: float = 0.99,
+    plan_path: str | Path | None = None,
+    durable: bool = True,
+) -> RunResult:
+    """Run a capture into a new ``run_dir`` (see the module docstring).
+
+    Raises an `InstrumentError` subclass on a fault that retries did not cure; the journal is then
+    complete up to the last sample and `resume_capture` continues the run.
+    """
+    run_dir = Path(run_dir)
+    if (run_dir / JOURNAL_NAME).exists():
+        raise BRDFValueError(f"{run_dir} already holds a run journal; use resume_capture / `capture resume`")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if plan_path is not None:
+        shutil.copyfile(plan_path, run_dir / "plan.json")
+    else:
+        write_plan(plan, run_dir / "plan.json")
+    meta = {
+        "plan_digest": plan.digest(),
+        "white_reflectance": white_reflectance,
+        "source": "plan" if source is None or isinstance(source, FixedPattern) else type(source).__name__,
+        **instrument.description,
+    }
+    write_text_atomic(run_dir / "run.json", json.dumps(meta, indent=2) + "\n")
+    return _execute(plan, instrument, run_dir, source, progress, white_reflectance, durable)
+
+
+def resume_capture(
+    run_dir: str | Path, instrument: Instrument, source: SampleSource | None = None, progress: bool = False
+) -> RunResult:
+    """Continue an interrupted run: nothing journaled is measured again, nothing planned is skipped.
+
+    A finished run is not measured again; its result is recomputed from the journal.
+    """
+    run_dir = Path(run_dir)
+    if not (run_dir / JOURNAL_NAME).exists():
+        raise BRDFValueError(f"{run_dir} holds no run journal ({JOURNAL_NAME}) to resume")
+    plan = read_plan(run_dir / "plan.json")
+    meta = json.loads((run_dir / "run.json").read_text())
+    if meta.get("plan_digest") != plan.digest():
+        raise BRDFValueError(f"{run_dir / 'plan.json'} changed since the run started (digest mismatch)")
+    journal = Journal(run_dir / JOURNAL_NAME)
+    finished = any(r["type"] == "end" for r in journal.records)
+    journal.close()
+    if finished:
+        return _finish(run_dir, plan, instrument, 0.0)
+    return _execute(plan, instrument, run_dir, source, progress, float(meta.get("white_reflectance", 0.99)))

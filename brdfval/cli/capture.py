@@ -1,0 +1,267 @@
+"""``brdfval gonio-sim`` and ``brdfval capture plan|run|resume``: measuring on a goniometer (Section 3)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+
+from brdfval.cli import add_command
+
+__all__ = ["register"]
+
+
+def _rig(path: str | None):
+    from brdfval.capture.rig import Rig
+
+    return Rig.from_file(path) if path else Rig.default()
+
+
+def _material(spec: str | None):
+    from pathlib import Path
+
+    from brdfval.capture.simulator import builtin_material
+    from brdfval.data.formats import read_brdf
+
+    if spec and Path(spec).exists():
+        return read_brdf(spec, clamp_negatives=True)
+    return builtin_material(spec) if spec else builtin_material()
+
+
+def _gonio_sim(args: argparse.Namespace) -> int:
+    from brdfval.capture.simulator import Faults, GonioSimulator
+
+    sim = GonioSimulator(
+        _material(args.material),
+        _rig(args.rig),
+        dialect=args.dialect,
+        faults=Faults.parse(args.faults, seed=args.seed),
+        seed=args.seed,
+        drift_per_hour=args.drift,
+    )
+    sim.start()
+    info = {
+        "port": sim.port,
+        "camera_port": sim.camera_port,
+        "url": sim.url,
+        "dialect": sim.dialect,
+        "material": sim.material.name,
+    }
+    print(
+        json.dumps(info)
+        if args.json
+        else f"gonio-sim ({sim.dialect}, material {sim.material.name})\n"
+        f"  motion + light port: {sim.port}\n  camera port:         {sim.camera_port}\n"
+        f"  in-process URL:      {sim.url}  (for clients in this Python process)\n"
+        f"  connect with: brdfval capture run --port {sim.port} --camera-port {sim.camera_port} "
+        f"--dialect {sim.dialect} ...\n  Ctrl-C or end of input stops it.",
+        flush=True,
+    )
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+
+    def watch_stdin() -> None:
+        try:
+            sys.stdin.read()
+        except (OSError, ValueError):
+            return
+        done.set()
+
+    if not args.no_stdin:
+        threading.Thread(target=watch_stdin, daemon=True).start()
+    try:
+        while not done.wait(0.2):
+            pass
+    except KeyboardInterrupt:
+        pass
+    sim.stop()
+    print(
+        f"gonio-sim: stopped; virtual clock {sim.clock.now / 3600:.3f} h, {sim.commands} commands, "
+        f"faults injected {sum(sim.counts.values())}",
+        flush=True,
+    )
+    return 0
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from brdfval.capture.planner import make_plan, write_plan
+    from brdfval.data.formats import read_pattern
+
+    rig = _rig(args.rig)
+    if args.pattern:
+        plan = make_plan(rig, read_pattern(args.pattern), optimise=not args.no_optimise)
+    else:
+        plan = make_plan(rig, kind="bonn" if args.bonn else "full", optimise=not args.no_optimise)
+    write_plan(plan, args.out)
+    e = plan.estimate
+    print(
+        f"{args.out}: {plan.count} samples ({plan.kind}, {plan.method}), {e['nudged']} nudged out of the "
+        f"forbidden zone\n  estimated duration {e['planned_s'] / 3600:.2f} h planned vs {e['naive_s'] / 3600:.2f} h "
+        f"in the pattern's order (moves {e['planned_moves_s'] / 3600:.2f} h vs {e['naive_moves_s'] / 3600:.2f} h, "
+        f"captures {plan.count * plan.capture_s / 3600:.2f} h)"
+    )
+    return 0
+
+
+def _connect(args: argparse.Namespace, rig):
+    from brdfval.capture.run import connect
+
+    return connect(
+        args.port,
+        rig,
+        dialect=args.dialect,
+        camera_port=args.camera_port,
+        light_port=args.light_port,
+        timeout=args.timeout,
+        motion_timeout_s=args.motion_timeout,
+    )
+
+
+def _report(result) -> None:
+    s = result.summary
+    print(
+        f"{result.run_dir}: {s['samples']} samples, table {result.run_dir / 'table.bin'} ({s['units']}); "
+        f"instrument time {s['instrument_time_s'] / 3600:.2f} h, wall {s['wall_s']:.1f} s, "
+        f"{s['segments']} segment(s), {len(s['recoveries'])} recoveries"
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    from brdfval.capture.planner import read_plan
+    from brdfval.capture.run import run_capture
+
+    plan = read_plan(args.plan)
+    inst = _connect(args, plan.rig)
+    try:
+        result = run_capture(
+            plan,
+            inst,
+            args.out,
+            progress=not args.quiet,
+            white_reflectance=args.white_reflectance,
+            plan_path=args.plan,
+        )
+    finally:
+        inst.close()
+    _report(result)
+    return 0
+
+
+def _resume(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from brdfval.capture.planner import read_plan
+    from brdfval.capture.run import resume_capture
+
+    run_dir = Path(args.run_dir)
+    try:
+        meta = json.loads((run_dir / "run.json").read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        from brdfval.errors import BRDFFormatError
+
+        raise BRDFFormatError(run_dir / "run.json", f"cannot be read ({exc})") from exc
+    for key in ("port", "dialect", "camera_port", "light_port"):
+        if getattr(args, key) is None:
+            setattr(args, key, meta.get(key))
+    plan = read_plan(run_dir / "plan.json")
+    inst = _connect(args, plan.rig)
+    try:
+        result = resume_capture(run_dir, inst, progress=not args.quiet)
+    finally:
+        inst.close()
+    _report(result)
+    return 0
+
+
+def _connection_options(p: argparse.ArgumentParser, required: bool) -> None:
+    p.add_argument(
+        "--port",
+        required=required,
+        default=None,
+        help="motion controller port: device path or pyserial URL (the light answers on it too)",
+    )
+    p.add_argument(
+        "--dialect",
+        choices=("zaber", "grbl"),
+        default=None if not required else "zaber",
+        help="motion controller protocol",
+    )
+    p.add_argument("--camera-port", default=None, help="camera port (the simulator's camera pty)")
+    p.add_argument("--light-port", default=None, help="light source on its own port")
+    p.add_argument("--timeout", type=float, default=0.5, help="seconds to wait for one reply")
+    p.add_argument(
+        "--motion-timeout",
+        type=float,
+        default=30.0,
+        help="seconds a move may overrun its modelled duration before the run stops",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = add_command(
+        subparsers,
+        "gonio-sim",
+        "run the simulated goniometer on a pty pair",
+        "brdfval gonio-sim --material m010_fabric03 --faults drop=0.01,lost_steps=0.002",
+    )
+    p.add_argument("--material", default=None, help="UTIA table file or built-in material name")
+    p.add_argument("--dialect", choices=("zaber", "grbl"), default="zaber")
+    p.add_argument(
+        "--faults",
+        default=None,
+        help="KIND=RATE or KIND@COMMAND, comma separated; KIND: timeout, drop, garble, reject, "
+        "lost_steps, disconnect",
+    )
+    p.add_argument("--seed", type=int, default=0, help="noise and fault seed")
+    p.add_argument("--drift", type=float, default=0.01, help="light output lost per hour (fraction)")
+    p.add_argument("--rig", default=None, help="rig file (JSON or TOML)")
+    p.add_argument("--json", action="store_true", help="print the ports as one JSON line")
+    p.add_argument("--no-stdin", action="store_true", help="do not stop at the end of standard input")
+    p.set_defaults(func=_gonio_sim)
+
+    c = add_command(
+        subparsers,
+        "capture",
+        "plan, run and resume goniometer measurements",
+        "brdfval capture plan --full --out plan.json",
+    )
+    sub = c.add_subparsers(dest="capture_command", metavar="STEP", required=True)
+    pl = add_command(
+        sub,
+        "plan",
+        "order the axis moves of a capture to minimise its duration",
+        "brdfval capture plan --pattern adaptive_1438.json --out plan.json",
+    )
+    what = pl.add_mutually_exclusive_group(required=True)
+    what.add_argument("--pattern", help="sampling pattern JSON")
+    what.add_argument("--full", action="store_true", help="all 29,161 reciprocal grid samples")
+    what.add_argument("--bonn", action="store_true", help="the 81 x 81 = 6,561 raw directions")
+    pl.add_argument("--rig", default=None, help="rig file (JSON or TOML); default: the paper-like rig")
+    pl.add_argument("--no-optimise", action="store_true", help="keep the pattern's order")
+    pl.add_argument("--out", required=True, help="plan file to write")
+    pl.set_defaults(func=_plan)
+
+    r = add_command(
+        sub,
+        "run",
+        "measure a plan on the goniometer into RUN_DIR",
+        "brdfval capture run --port /dev/pts/3 --camera-port /dev/pts/4 --plan plan.json --out run1",
+    )
+    _connection_options(r, required=True)
+    r.add_argument("--plan", required=True, help="plan file from `capture plan`")
+    r.add_argument("--out", required=True, help="run folder (journal, table.bin, summary.json)")
+    r.add_argument("--white-reflectance", type=float, default=0.99, help="reflectance of the white standard")
+    r.set_defaults(func=_run)
+
+    s = add_command(
+        sub,
+        "resume",
+        "continue an interrupted run without losing or repeating a sample",
+        "brdfval capture resume run1 --port /dev/pts/5",
+    )
+    s.add_argument("run_dir", help="run folder of the interrupted run")
+    _connection_options(s, required=False)
+    s.set_defaults(func=_resume)
