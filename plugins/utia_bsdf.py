@@ -28,6 +28,11 @@ scale : float
     Factor applied to the values, default 1.
 two_sided : bool
     Use the front side's BRDF on the back side too (default false: black from behind).
+transpose : bool
+    Swap the table's roles: illumination index from ``wo``, view index from ``wi`` (default
+    false). In Mitsuba's radiance transport ``si.wi`` points to the camera, so ``true`` makes
+    the table's view index the camera direction; it matters only for non-reciprocal tables.
+    The traversed ``values`` are then the transposed table.
 sampling : string
     ``"table"`` (default) or ``"cosine"`` (cosine-weighted sampling only, for comparisons).
 defensive : float
@@ -110,6 +115,12 @@ def _define(mi: Any, dr: Any) -> type:
             mi.BSDF.__init__(self, props)
             array, tensor, name = _load_values(props, mi)
             self.m_name = name
+            self.m_transpose = bool(props.get("transpose", False))
+            if self.m_transpose:  # the table's illumination index taken from wo, view from wi
+                if array is None:
+                    array = np.asarray(tensor.numpy(), dtype=np.float64).reshape(TABLE_SHAPE)
+                    tensor = None
+                array = np.ascontiguousarray(np.asarray(array).transpose(0, 3, 4, 1, 2))
             if tensor is None:
                 tensor = mi.TensorXf(np.ascontiguousarray(array, dtype=np.float32).reshape(TABLE_SHAPE))
             elif tuple(tensor.shape) != TABLE_SHAPE:
@@ -413,7 +424,8 @@ def _define(mi: Any, dr: Any) -> type:
         def to_string(self) -> str:
             return (
                 f"UTIABSDF[table={self.m_name!r}, rotation={self.m_rotation_deg}, "
-                f"two_sided={self.m_two_sided}, sampling={self.m_sampling!r}, defensive={self.m_defensive}]"
+                f"two_sided={self.m_two_sided}, transpose={self.m_transpose}, sampling={self.m_sampling!r}, "
+                f"defensive={self.m_defensive}]"
             )
 
     return UTIABSDF

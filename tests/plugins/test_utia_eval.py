@@ -53,6 +53,19 @@ def test_grid_nodes_equal_table(mi, random_table):
     np.testing.assert_allclose(got[keep], expected[keep], rtol=1e-4, atol=1e-5)
 
 
+def test_transpose_swaps_illumination_and_view(mi, random_table):
+    import brdfval_mitsuba as bm
+
+    plain = mi.load_dict(bm.utia_dict(random_table))
+    swapped = mi.load_dict(bm.utia_dict(random_table, transpose=True))
+    rng = np.random.default_rng(9)
+    wi = _dirs(rng.uniform(0, 80, 1000), rng.uniform(0, 360, 1000))
+    wo = _dirs(rng.uniform(0, 80, 1000), rng.uniform(0, 360, 1000))
+    np.testing.assert_allclose(_eval(mi, swapped, wi, wo) / wo[:, 2:3], _eval(mi, plain, wo, wi) / wi[:, 2:3],
+                               rtol=1e-4, atol=1e-6)
+    assert np.abs(_eval(mi, swapped, wi, wo) - _eval(mi, plain, wi, wo)).max() > 0.01
+
+
 def test_between_nodes_matches_numpy_lookup(mi, random_table):
     """Quadrilinear lookup, azimuth wrapping and extrapolation in (75, 90] as brdfval.data.lookup."""
     import brdfval_mitsuba as bm
