@@ -226,5 +226,6 @@ def test_render_statistics_from_xml_and_dict(tmp_path):
     scene = mi.load_file(str(path))
     from_scene = render_statistics(scene, spp=4, renders=3, seed=5)
     assert from_xml.shape == (12, 16) and from_xml.count == 3 and from_xml.seeds == [5, 6, 7]
-    np.testing.assert_array_equal(from_xml.mean, from_scene.mean)
+    # same seeds, same image (up to the order of the film's parallel float additions)
+    np.testing.assert_allclose(from_xml.mean, from_scene.mean, rtol=1e-5, atol=1e-7)
     assert from_xml.variance.max() > 0  # the sphere's silhouette pixels are noisy
