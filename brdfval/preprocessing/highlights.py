@@ -116,10 +116,10 @@ def _grid(phi_i: NDArray, phi_v: NDArray) -> tuple[NDArray, NDArray]:
     return pi_.ravel(), pv_.ravel()
 
 
-def _family(pi_: NDArray, pv_: NDArray, kind: str) -> NDArray:
-    """Integer key of the line of each point in a family of parallel lines."""
+def _family(pi_: NDArray, pv_: NDArray, kind: str) -> tuple[NDArray, NDArray]:
+    """Position ``c`` (radians) and integer key of the line of each point in a family of parallel lines."""
     x = np.mod(pv_ - pi_ if kind == "diag" else pi_ + pv_, _TWO_PI)
-    return np.rint(x / _TWO_PI * _KEY).astype(np.int64) % _KEY
+    return x, np.rint(x / _TWO_PI * _KEY).astype(np.int64) % _KEY
 
 
 def line_medians(phi_i: NDArray, phi_v: NDArray, lum: NDArray, kind: str) -> tuple[NDArray, NDArray, NDArray]:
@@ -129,12 +129,12 @@ def line_medians(phi_i: NDArray, phi_v: NDArray, lum: NDArray, kind: str) -> tup
     sorted by ``c``.
     """
     pi_, pv_ = _grid(phi_i, phi_v)
-    key = _family(pi_, pv_, kind)
+    x, key = _family(pi_, pv_, kind)
     order = np.argsort(key, kind="stable")
-    keys, starts, counts = np.unique(key[order], return_index=True, return_counts=True)
+    _, starts, counts = np.unique(key[order], return_index=True, return_counts=True)
     lum_sorted = np.asarray(lum, dtype=np.float64).ravel()[order]
     medians = np.array([np.median(lum_sorted[a:a + n]) for a, n in zip(starts, counts, strict=True)])
-    return keys / _KEY * _TWO_PI, counts, medians
+    return x[order][starts], counts, medians
 
 
 def _ridge_ratios(c: NDArray, counts: NDArray, medians: NDArray, min_nodes: int) -> NDArray:

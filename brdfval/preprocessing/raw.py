@@ -111,7 +111,7 @@ def raw_direction_index(theta_deg: ArrayLike, phi_deg: ArrayLike) -> NDArray:
     n = counts[ring]
     step = 360.0 / n
     k = np.rint(phi / step).astype(np.int64)
-    ok &= np.abs(phi - k * step) <= _TOLERANCE_DEG
+    ok &= (np.abs(phi - k * step) <= _TOLERANCE_DEG) | (np.abs(phi - 360.0) <= _TOLERANCE_DEG) | (ring == 0)
     k = np.where(ring == 0, 0, k % n)
     return np.where(ok, _ring_starts()[ring] + k, -1)
 

@@ -1,0 +1,59 @@
+"""``brdfval raw synth/info``, ``brdfval resample`` and ``brdfval align`` run end to end."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from brdfval.cli import main
+from brdfval.data.database import material_spec, synthesize_material
+from brdfval.data.formats import read_brdf, write_brdf
+from brdfval.experiments.metrics import psnr
+from brdfval.preprocessing.alignment import shift_distance
+from brdfval.preprocessing.raw import read_raw
+
+
+def test_raw_synth_resample_align(tmp_path, capsys):
+    raw_path = tmp_path / "fabric42.npz"
+    assert main(["raw", "synth", "m033_fabric42", "--out", str(raw_path), "--noise", "0.01",
+                 "--noise-seed", "2"]) == 0
+    raw = read_raw(raw_path)
+    assert raw.name == "m033_fabric42" and raw.metadata["noise_relative"] == 0.01
+    assert main(["raw", "info", str(raw_path)]) == 0
+    assert "m033_fabric42" in capsys.readouterr().out
+
+    table_path = tmp_path / "fabric42.bin"
+    assert main(["resample", str(raw_path), "--out", str(table_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "resampled to 6x48x6x48" in out and "highlight nodes" in out
+    table = read_brdf(table_path)
+    truth = synthesize_material("m033_fabric42")
+    plain_path = tmp_path / "plain.bin"
+    assert main(["resample", str(raw_path), "--out", str(plain_path), "--quiet", "--no-highlights"]) == 0
+    assert "0 highlight nodes" in capsys.readouterr().out
+    assert psnr(truth, table) > psnr(truth, read_brdf(plain_path)) > 15
+
+    aligned_path = tmp_path / "aligned.bin"
+    assert main(["align", str(table_path), "--out", str(aligned_path)]) == 0
+    shift = int(re.search(r"shift (\d+) steps", capsys.readouterr().out).group(1))
+    assert shift_distance(shift, material_spec("m033_fabric42").rotation_deg / 7.5) <= 1
+    np.testing.assert_allclose(read_brdf(aligned_path).values, table.rotated(-shift).values)
+
+    turned_path = tmp_path / "turned.bin"
+    write_brdf(table.rotated(5), turned_path)
+    assert main(["align", str(turned_path), "--template", str(table_path)]) == 0
+    assert "shift 5 steps (37.5 deg, full table)" in capsys.readouterr().out
+    assert main(["align", str(table_path), "--slice"]) == 0
+    assert "48-sample slice" in capsys.readouterr().out
+
+
+def test_raw_synth_from_a_table_and_errors(tmp_path, capsys, random_table):
+    table_path = tmp_path / "t.bin"
+    write_brdf(random_table, table_path)
+    assert main(["raw", "synth", "--table", str(table_path), "--out", str(tmp_path / "t.csv")]) == 0
+    assert read_raw(tmp_path / "t.csv").name == "t"  # the table read from t.bin
+    (tmp_path / "bad.npz").write_text("not an archive")
+    assert main(["resample", str(tmp_path / "bad.npz"), "--out", str(tmp_path / "x.bin")]) == 1
+    err = capsys.readouterr().err
+    assert "bad.npz" in err and "not a numpy .npz archive" in err
