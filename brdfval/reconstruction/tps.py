@@ -60,9 +60,14 @@ __all__ = [
     "solve_spline",
     "reconstruct_subspace",
     "IncrementalSpline",
+    "FFT_THRESHOLD",
 ]
 
 _ALIASES = 6
+
+#: Above this many samples, `IncrementalSpline` evaluates a 2-D subspace by FFT convolution
+#: (cost independent of the sample count) instead of a product with the kernel rows.
+FFT_THRESHOLD = 32
 
 
 @lru_cache(maxsize=4)
@@ -232,7 +237,9 @@ class IncrementalSpline:
     Holds the inverse of the bordered system ``M = [[0, 1^T], [1, K_SS]]`` (index 0 is the
     constant), the kernel rows ``K[S, :]`` of the current samples, and the reconstruction at all
     ``m`` nodes for all ``C`` columns of ``truth``. Adding a node borders ``M^{-1}`` (Schur
-    complement), removing one downdates it (``B11 - b b^T / beta``); both ``O(n^2 + n m C)``. The
+    complement), removing one downdates it (``B11 - b b^T / beta``); both ``O(n^2)``. The
+    reconstruction is ``K[:, S] w`` (``O(n m C)``) for few samples and, above `FFT_THRESHOLD`, the
+    circular convolution of the kernel with the weight image by FFT (``O(m log m C)``). The
     inverse is recomputed from scratch every ``refresh`` updates to keep rounding from drifting.
 
     Parameters
@@ -263,6 +270,10 @@ class IncrementalSpline:
         self.refresh = int(refresh)
         self._updates = 0
         self.recon = np.zeros_like(self.truth, dtype=np.float64)
+        self._fft = None
+        if kind in ("full", "diagonal"):
+            coords = node_coordinates(kind)
+            self._fft = (np.fft.rfft2(torus_kernel_2d()), coords[:, 0], coords[:, 1], kind == "diagonal")
         self.node_error = np.sum(self.truth**2, axis=1) / 3.0
         self.sse = float(self.node_error.sum())
 
@@ -305,7 +316,10 @@ class IncrementalSpline:
             inv = self._inv[: n + 1, : n + 1]
             w = inv[1:, 1:] @ y
             c = inv[0, 1:] @ y
-            self.recon = self._rows[:n].T @ w
+            if self._fft is not None and n > FFT_THRESHOLD:
+                self.recon = self._convolve(w)
+            else:
+                self.recon = self._rows[:n].T @ w
             self.recon += c
         diff = self.recon - self.truth
         err = np.einsum("ij,ij->i", diff, diff)
@@ -313,6 +327,17 @@ class IncrementalSpline:
         err[self._nodes[:n]] = 0.0
         self.node_error = err
         self.sse = float(err.sum())
+
+    def _convolve(self, w: NDArray) -> NDArray:
+        """``sum_j w_j G(x - x_j)`` at every node as a circular convolution (FFT), ``(m, C)``."""
+        g_hat, a, b, mirror = self._fft
+        nodes = self._nodes[: self.n]
+        image = np.zeros((self.C, N_PHI, N_PHI))
+        image[:, a[nodes], b[nodes]] = w.T
+        if mirror:  # each sample also stands at its mirror image (diagonal nodes: twice)
+            image[:, b[nodes], a[nodes]] += w.T
+        out = np.fft.irfft2(np.fft.rfft2(image) * g_hat, s=(N_PHI, N_PHI))
+        return out[:, a, b].T
 
     # --- updates -----------------------------------------------------------------------------
     def add(self, node: int) -> None:

@@ -1,0 +1,248 @@
+"""Reference adaptive sampling: Algorithm 1 of Filip & Vavra 2014 (Section 6).
+
+The algorithm, as the paper lists it, over the 21 reciprocal-distinct subspaces
+(`brdfval.reconstruction.subspaces`; the pair ``(tv, ti)`` is the transpose of ``(ti, tv)`` and
+holds the same reciprocal samples):
+
+1. select one sample in each subspace: the node whose value is closest to the subspace mean;
+2. reconstruct the missing values (periodic thin-plate splines, `brdfval.reconstruction.tps`);
+3. select the subspace with the lowest PSNR;
+4. add a sample where the distance of the reconstructed and true values is largest in it;
+5. go to 2 until the requested number of samples is reached;
+6. for each sample not alone in its subspace: remove it and perform steps 2-4;
+7. repeat step 6 (``passes`` times).
+
+Definitions, consistent with `brdfval.experiments.metrics` (mean over RGB of the squared error):
+
+* the *error of a node* is the mean over RGB of its squared reconstruction error, summed over
+  materials when the truth holds several (the *global* pattern); "distance" in steps 1 and 4 is
+  this quantity, so step 4 picks the node of largest error;
+* the *subspace PSNR* is ``10 log10(m / SSE)`` over the subspace's ``m`` reciprocal samples, so
+  "lowest PSNR" is "largest mean node error" (a subspace with every node sampled is never chosen);
+* step 6 iterates over the samples as they are when the pass starts; reserved samples (the
+  alignment slice of *global*) are never removed.
+
+The result is the best pattern seen, over the pattern after step 5 and after every pass: a pass
+of step 6 is a greedy move that can lose PSNR, so returning its last state could be worse than
+not refining at all.
+
+Speed: only the subspace a change touches is updated, by bordering or downdating the inverse of
+its spline system (`IncrementalSpline`), and its reconstruction at all nodes is one matrix product
+with precomputed kernel rows. The paper reports 70 minutes for 1438 samples of one BRDF; see
+``benchmarks/bench_adaptive.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from brdfval.data.formats.pattern import SamplingPattern
+from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions
+from brdfval.data.table import BRDFTable
+from brdfval.errors import BRDFValueError
+from brdfval.reconstruction.subspaces import _id_to_location, sample_values, subspaces
+from brdfval.reconstruction.tps import IncrementalSpline
+
+__all__ = ["Algorithm1", "adaptive_pattern", "DEFAULT_PASSES"]
+
+#: Refinement passes (steps 6-7) by default; see benchmarks/RESULTS.md for the PSNR-vs-passes curve.
+DEFAULT_PASSES = 2
+
+
+def _compressed(y: NDArray, tolerance: float | None) -> NDArray:
+    """``Y V_r`` keeping all but ``tolerance`` of the energy of ``Y`` (see `Algorithm1`)."""
+    if tolerance is None or y.shape[1] <= 3:
+        return np.ascontiguousarray(y, dtype=np.float64)
+    evals, evecs = np.linalg.eigh(y.T @ y)
+    evals, evecs = evals[::-1], evecs[:, ::-1]
+    total = float(evals.sum())
+    if total <= 0:
+        return np.zeros((y.shape[0], 1))
+    tail = total - np.cumsum(evals)
+    r = int(np.argmax(tail <= tolerance * total)) + 1
+    return np.ascontiguousarray(y @ evecs[:, :r])
+
+
+class Algorithm1:
+    """State of Algorithm 1 over one truth (one material, or a database stacked along columns).
+
+    Parameters
+    ----------
+    truth
+        ``(29161, C)`` true values at the reciprocal samples (``C = 3`` for one RGB material,
+        ``3 * M`` for a database of ``M`` materials).
+    reserved
+        Reciprocal-sample ids that are sampled from the start and never removed.
+    compress
+        For many columns (a database): replace each subspace's truth ``Y`` (``m x C``) by ``Y V_r``,
+        ``V_r`` the leading eigenvectors of ``Y^T Y`` holding all but a fraction ``compress`` of
+        its energy. Node errors and SSEs are sums over orthogonal components
+        (``||(R - I) Y||^2 = sum_k s_k^2 ||(R - I) u_k||^2`` for the linear reconstruction ``R``),
+        so this only drops the components of smallest energy: exact for ``compress=0``. None: off.
+    """
+
+    def __init__(self, truth: ArrayLike, reserved: Iterable[int] = (), compress: float | None = None) -> None:
+        truth = np.asarray(truth)
+        if truth.ndim != 2 or truth.shape[0] != N_RECIPROCAL_SAMPLES:
+            raise BRDFValueError(f"Algorithm 1 needs truth of shape (29161, C), got {truth.shape}")
+        self.subspaces = subspaces()
+        self.materials = truth.shape[1] / 3.0
+        self.splines = [
+            IncrementalSpline(s.kind, _compressed(truth[s.sample_ids], compress), capacity=64)
+            for s in self.subspaces
+        ]
+        self.reserved: set[int] = set()
+        sub_of, node_of = _id_to_location()
+        for rid in np.unique(np.asarray(list(reserved), dtype=np.int64)):
+            self.splines[sub_of[rid]].add(node_of[rid])
+            self.reserved.add(int(rid))
+        self.history: list[tuple[str, float]] = []
+
+    # --- measures ----------------------------------------------------------------------------
+    @property
+    def count(self) -> int:
+        """Number of samples now placed."""
+        return sum(sp.n for sp in self.splines)
+
+    @property
+    def sse(self) -> float:
+        """Total error over all reciprocal samples (sum of node errors)."""
+        return float(sum(sp.sse for sp in self.splines))
+
+    @property
+    def psnr(self) -> float:
+        """PSNR of the current reconstruction (metrics.py's definition; mean over materials' SSE)."""
+        sse = self.sse / self.materials
+        return float("inf") if sse == 0 else float(10.0 * np.log10(N_RECIPROCAL_SAMPLES / sse))
+
+    def subspace_psnr(self) -> NDArray:
+        """PSNR ``10 log10(m / SSE)`` of each of the 21 subspaces (per material for a database)."""
+        mse = np.array([sp.sse / sp.m / self.materials for sp in self.splines])
+        with np.errstate(divide="ignore"):
+            return 10.0 * np.log10(1.0 / mse)
+
+    def sample_ids(self) -> NDArray:
+        """Reciprocal-sample ids of the current samples, ascending."""
+        ids = [s.sample_ids[sp.nodes] for s, sp in zip(self.subspaces, self.splines, strict=True)]
+        return np.sort(np.concatenate(ids))
+
+    def positions(self) -> NDArray:
+        """Canonical positions ``(n, 4)`` of the current samples."""
+        return reciprocal_positions()[self.sample_ids()]
+
+    def reconstruction(self) -> NDArray:
+        """Current reconstruction at the reciprocal samples, ``(29161, C)`` (uncompressed truth only)."""
+        out = np.empty((N_RECIPROCAL_SAMPLES, self.splines[0].C))
+        for s, sp in zip(self.subspaces, self.splines, strict=True):
+            out[s.sample_ids] = sp.recon if sp.n else 0.0
+        return out
+
+    # --- the steps ---------------------------------------------------------------------------
+    def step1(self) -> None:
+        """Step 1: in each subspace without a sample, the node closest to the subspace mean."""
+        for sp in self.splines:
+            if sp.n == 0:
+                d = sp.truth - sp.truth.mean(axis=0, keepdims=True)
+                sp.add(int(np.argmin(np.einsum("ij,ij->i", d, d))))
+
+    def lowest_psnr_subspace(self) -> int:
+        """Step 3: index of the subspace of lowest PSNR among those with an unsampled node."""
+        mse = np.array([sp.mse if sp.n < sp.m else -1.0 for sp in self.splines])
+        return int(np.argmax(mse))
+
+    def max_error_node(self, subspace: int) -> int:
+        """Step 4's location: the unsampled node of largest error in ``subspace``."""
+        sp = self.splines[subspace]
+        err = np.where(sp.sampled, -1.0, sp.node_error)
+        return int(np.argmax(err))
+
+    def add_step(self) -> tuple[int, int]:
+        """Steps 3-4 (and 2, as the spline updates): add one sample; returns (subspace, node)."""
+        s = self.lowest_psnr_subspace()
+        node = self.max_error_node(s)
+        self.splines[s].add(node)
+        return s, node
+
+    def grow(self, count: int, progress=None) -> None:
+        """Steps 2-5: add samples until ``count`` are placed."""
+        while self.count < count:
+            self.add_step()
+            if progress is not None:
+                progress.update(1)
+
+    def refine_pass(self, progress=None) -> None:
+        """Step 6: every non-reserved sample not alone in its subspace is removed, then steps 2-4."""
+        snapshot = [
+            (k, int(node))
+            for k, (s, sp) in enumerate(zip(self.subspaces, self.splines, strict=True))
+            for node in sp.nodes
+            if int(s.sample_ids[node]) not in self.reserved
+        ]
+        for k, node in snapshot:
+            sp = self.splines[k]
+            if sp.n > 1 and sp.sampled[node]:
+                sp.remove(node)
+                self.add_step()
+            if progress is not None:
+                progress.update(1)
+
+    def run(self, count: int, passes: int = DEFAULT_PASSES, progress: bool = False) -> NDArray:
+        """Steps 1-7; returns the sample ids of the best pattern seen (see the module docstring)."""
+        from tqdm.auto import tqdm
+
+        n_sub = len(self.subspaces)
+        minimum = self.count + sum(1 for sp in self.splines if sp.n == 0)
+        if not minimum <= count <= N_RECIPROCAL_SAMPLES:
+            raise BRDFValueError(
+                f"Algorithm 1 needs between {minimum} (one sample per each of the {n_sub} subspaces"
+                f"{' plus the reserved ones' if self.reserved else ''}) and {N_RECIPROCAL_SAMPLES} "
+                f"samples, got {count}"
+            )
+        bar = tqdm(total=count + passes * count, desc="adaptive", unit="step", disable=not progress)
+        self.step1()
+        bar.update(self.count)
+        self.grow(count, bar)
+        best_sse, best_ids = self.sse, self.sample_ids()
+        self.history = [("step 5", self.psnr)]
+        for p in range(passes):
+            self.refine_pass(bar)
+            self.history.append((f"pass {p + 1}", self.psnr))
+            if self.sse < best_sse:
+                best_sse, best_ids = self.sse, self.sample_ids()
+        bar.close()
+        self.best_sse = best_sse
+        return best_ids
+
+
+def adaptive_pattern(
+    table: BRDFTable, count: int, passes: int = DEFAULT_PASSES, progress: bool = False
+) -> SamplingPattern:
+    """Algorithm 1 (Section 6) for one material: the reference adaptive pattern of ``count`` samples.
+
+    Parameters
+    ----------
+    table
+        The material's full table (the truth that guides sample placement).
+    count
+        Number of reciprocal samples, at least 21 (one per subspace).
+    passes
+        Refinement passes of steps 6-7 (`DEFAULT_PASSES`).
+    progress
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    SamplingPattern
+        ``method="adaptive"``, parameters recording ``passes`` and the PSNR after each pass.
+    """
+    algo = Algorithm1(sample_values(table.values))
+    ids = algo.run(int(count), passes=int(passes), progress=progress)
+    return SamplingPattern(
+        reciprocal_positions()[ids],
+        method="adaptive",
+        source_material=table.name,
+        parameters={"passes": int(passes), "psnr_history": [[k, round(v, 4)] for k, v in algo.history]},
+    )

@@ -1,0 +1,213 @@
+"""Uniform sampling: regular per-subspace matrices with resolutions tuned on a database (Section 8).
+
+"The uniform sampling places samples to each BRDF subspace by means of regular matrices with
+resolution tuned independently in a way to achieve the [best] PSNR across the entire database for
+required count of samples" (Filip & Vavra 2014, Section 8).
+
+A *regular matrix* of resolution ``r`` along an azimuth takes the indices ``floor(48 k / r)``,
+``k = 0..r-1`` (exactly every ``48 / r``-th azimuth when ``r`` divides 48). Per subspace kind
+(`brdfval.reconstruction.subspaces`):
+
+* ``full`` (``ti < tv``): ``r_i x r_v`` matrix, ``r_i * r_v`` samples; ``r`` in `FULL_RESOLUTIONS`,
+  aspect ratio at most 2;
+* ``diagonal``: the symmetric ``r x r`` matrix, ``r (r + 1) / 2`` distinct reciprocal samples;
+* ``line`` (elevation 0 against 48 view azimuths): ``r`` samples, ``1 <= r <= 48``;
+* ``point``: its one sample.
+
+Tuning: each subspace is reconstructed independently, so the database error of a subspace depends
+only on its own resolution. The error of every candidate resolution is computed once (for the whole
+database at once, one spline factorisation per candidate), then an exact dynamic programme over the
+sample count picks, for any required count, the resolutions of least total error summed over the
+materials. Without a database, the resolutions are those of equal sample density (the same
+programme minimising ``sum m_s^2 / c_s``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from brdfval.data.formats.pattern import SamplingPattern
+from brdfval.data.grid import N_PHI, N_RECIPROCAL_SAMPLES
+from brdfval.errors import BRDFValueError
+from brdfval.reconstruction.subspaces import Subspace, subspaces
+from brdfval.reconstruction.tps import node_kernel, solve_spline
+from brdfval.sampling._database import database_names, database_truth
+
+__all__ = [
+    "uniform_pattern",
+    "uniform_patterns",
+    "UniformTuning",
+    "tune_uniform",
+    "regular_indices",
+    "subspace_matrix_nodes",
+    "FULL_RESOLUTIONS",
+]
+
+FULL_RESOLUTIONS = tuple(range(1, 17)) + (18, 20, 24)
+DIAGONAL_RESOLUTIONS = tuple(range(1, 33))
+LINE_RESOLUTIONS = tuple(range(1, 49))
+
+
+def regular_indices(r: int) -> NDArray:
+    """Azimuth indices of a regular matrix of resolution ``r`` along one axis."""
+    if not 1 <= r <= N_PHI:
+        raise ValueError(f"resolution {r} outside 1..{N_PHI}")
+    return (np.arange(r) * N_PHI) // r
+
+
+def subspace_matrix_nodes(sub: Subspace, resolution: tuple[int, ...]) -> NDArray:
+    """Node indices (within ``sub``) of its regular matrix of the given resolution."""
+    if sub.kind == "point":
+        return np.array([0])
+    if sub.kind == "line":
+        return regular_indices(resolution[0])
+    a = regular_indices(resolution[0])
+    b = regular_indices(resolution[-1])
+    pi, pv = np.meshgrid(a, b, indexing="ij")
+    pi, pv = pi.ravel(), pv.ravel()
+    if sub.kind == "diagonal":
+        keep = pi <= pv
+        pi, pv = pi[keep], pv[keep]
+        # node index of (pi, pv) with pi <= pv in the row-major upper triangle
+        return pi * N_PHI - pi * (pi - 1) // 2 + (pv - pi)
+    return pi * N_PHI + pv
+
+
+def _candidates(sub: Subspace, max_count: int) -> list[tuple[int, ...]]:
+    if sub.kind == "point":
+        return [(1,)]
+    if sub.kind == "line":
+        return [(r,) for r in LINE_RESOLUTIONS if r <= max_count]
+    if sub.kind == "diagonal":
+        return [(r,) for r in DIAGONAL_RESOLUTIONS if r * (r + 1) // 2 <= max_count]
+    return [
+        (a, b)
+        for a in FULL_RESOLUTIONS
+        for b in FULL_RESOLUTIONS
+        if a * b <= max_count and max(a, b) <= 2 * min(a, b)
+    ]
+
+
+@dataclass
+class UniformTuning:
+    """Database error of every candidate resolution of every subspace.
+
+    ``options[s]`` lists ``(resolution, count, error)`` for subspace ``s``; error is the sum over
+    materials of the subspace's SSE (mean over RGB), or the density proxy without a database.
+    """
+
+    options: list[list[tuple[tuple[int, ...], int, float]]]
+    source: str
+
+    def resolutions(self, count: int) -> list[tuple[int, ...]]:
+        """Least-error resolutions of the 21 subspaces with exactly ``count`` samples in all."""
+        inf = float("inf")
+        best = np.full(count + 1, inf)
+        best[0] = 0.0
+        choice = []
+        for opts in self.options:
+            new = np.full(count + 1, inf)
+            arg = np.full(count + 1, -1)
+            for k, (_, c, err) in enumerate(opts):
+                if c > count:
+                    continue
+                cand = np.full(count + 1, inf)
+                cand[c:] = best[: count + 1 - c] + err
+                better = cand < new
+                new[better], arg[better] = cand[better], k
+            best = new
+            choice.append(arg)
+        if not np.isfinite(best[count]):
+            raise BRDFValueError(f"no combination of regular matrices has exactly {count} samples")
+        out: list[tuple[int, ...]] = []
+        t = count
+        for opts, arg in zip(reversed(self.options), reversed(choice), strict=True):
+            k = int(arg[t])
+            out.append(opts[k][0])
+            t -= opts[k][1]
+        return out[::-1]
+
+
+def tune_uniform(db: Any | None = None, max_count: int = 2007, progress: bool = False) -> UniformTuning:
+    """Candidate errors for `UniformTuning` (see the module docstring); ``db`` None: density proxy."""
+    from tqdm.auto import tqdm
+
+    subs = subspaces()
+    cands = [_candidates(s, max_count) for s in subs]
+    if db is None:
+        options = []
+        for s, cs in zip(subs, cands, strict=True):
+            opts = []
+            for r in cs:
+                c = len(subspace_matrix_nodes(s, r))
+                opts.append((r, c, s.size**2 / c))
+            options.append(opts)
+        return UniformTuning(options, "equal density")
+    truth = database_truth(db)
+    C = truth.shape[1]
+    options: list[list] = [[] for _ in subs]
+    bar = tqdm(total=sum(len(c) for c in cands), desc="uniform tuning", unit="matrix", disable=not progress)
+    for kind in ("point", "line", "diagonal", "full"):
+        group = [s for s in subs if s.kind == kind]
+        # the subspaces of one kind share nodes and kernel: one solve for all of them
+        y = np.concatenate([truth[s.sample_ids] for s in group], axis=1)
+        K, P = node_kernel(kind)
+        for r in cands[group[0].index]:
+            nodes = subspace_matrix_nodes(group[0], r)
+            if kind == "point":
+                errs = np.zeros(len(group))
+            else:
+                w, c = solve_spline(K[np.ix_(nodes, nodes)], P[nodes], y[nodes])
+                diff = K[:, nodes] @ w + P @ c - y
+                errs = np.einsum("ij,ij->j", diff, diff).reshape(len(group), C).sum(axis=1) / 3.0
+            for s, e in zip(group, errs, strict=True):
+                options[s.index].append((r, len(nodes), float(e)))
+            bar.update(len(group))
+    bar.close()
+    return UniformTuning(options, f"database of {len(database_names(db))} materials")
+
+
+def _pattern(tuning: UniformTuning, count: int) -> SamplingPattern:
+    if not len(subspaces()) <= count <= N_RECIPROCAL_SAMPLES:
+        raise BRDFValueError(
+            f"uniform sampling needs between 21 and {N_RECIPROCAL_SAMPLES} samples, got {count}"
+        )
+    res = tuning.resolutions(count)
+    pos = np.concatenate(
+        [s.positions[subspace_matrix_nodes(s, r)] for s, r in zip(subspaces(), res, strict=True)]
+    )
+    return SamplingPattern(
+        pos,
+        method="uniform",
+        source_material=tuning.source,
+        parameters={
+            "resolutions": {f"{s.ti},{s.tv}": list(r) for s, r in zip(subspaces(), res, strict=True)}
+        },
+    )
+
+
+def uniform_patterns(
+    counts: Iterable[int], db: Any | None = None, progress: bool = False
+) -> list[SamplingPattern]:
+    """Uniform patterns for several counts from one tuning run (the tuning is count-independent)."""
+    counts = [int(c) for c in counts]
+    tuning = tune_uniform(db, max_count=max(counts), progress=progress)
+    return [_pattern(tuning, c) for c in counts]
+
+
+def uniform_pattern(count: int, db: Any | None = None, progress: bool = False) -> SamplingPattern:
+    """Uniform pattern of ``count`` samples: per-subspace regular matrices tuned on ``db`` (Section 8).
+
+    Parameters
+    ----------
+    count
+        Number of reciprocal samples (at least 21, one per subspace).
+    db
+        `Database` (or sequence of tables) to tune the resolutions on; None: equal sample density.
+    """
+    return uniform_patterns([count], db, progress)[0]
