@@ -66,8 +66,10 @@ def wrong_pdf_plugin(mi):
     return "utia_wrong_pdf"
 
 
-def test_chi2_rejects_wrong_pdf(mi, aniso_table, wrong_pdf_plugin):
+def test_chi2_rejects_wrong_pdf(mi, aniso_table, wrong_pdf_plugin, tmp_path, monkeypatch):
     import brdfval_mitsuba as bm
+
+    monkeypatch.chdir(tmp_path)  # a rejected test writes chi2_data.py into the working folder
 
     entry = bm.utia_dict(aniso_table, defensive=0.5)
     entry["type"] = wrong_pdf_plugin
