@@ -17,6 +17,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import threading
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -31,8 +32,8 @@ from brdfval.data.database.catalogue import (
     DEFAULT_ALIGNMENT_TEMPLATE,
     GENERATOR_VERSION,
     MaterialSpec,
+    material_names,
     material_spec,
-    material_specs,
 )
 from brdfval.data.database.synth import synthesize_spec
 from brdfval.data.formats._atomic import write_text_atomic
@@ -99,6 +100,17 @@ def _build_one(folder: str, index: int, seed: int, noise: float) -> dict[str, An
     return _file_facts(path, spec)
 
 
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """``fork`` when this process runs no other thread (fast: nothing is imported again), else
+    ``spawn`` (forking a process with other threads, such as Mitsuba's, can deadlock). tqdm's
+    sleeping monitor thread does not count: the workers never touch tqdm."""
+    main = threading.main_thread()
+    others = [t for t in threading.enumerate() if t is not main and t.name != "tqdm_monitor"]
+    if not others and "fork" in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
 def _manifest(seed: int, noise: float) -> dict[str, Any]:
     return {"format": DATABASE_FORMAT, "generator_version": GENERATOR_VERSION, "seed": int(seed),
             "noise": float(noise)}
@@ -148,18 +160,17 @@ def _prepare_folder(folder: Path, seed: int, noise: float) -> None:
         write_text_atomic(manifest, json.dumps(wanted, indent=2) + "\n")
 
 
-def _select(specs: list[MaterialSpec], names: Sequence[str] | None) -> list[MaterialSpec]:
+def _select(all_names: list[str], names: Sequence[str] | None) -> list[str]:
     if names is None:
-        return specs
-    by_name = {s.name: s for s in specs}
-    unknown = [n for n in names if n not in by_name]
+        return list(all_names)
+    unknown = [n for n in names if n not in set(all_names)]
     if unknown:
         raise BRDFValueError(
             f"unknown material name(s) {', '.join(map(repr, unknown[:5]))}; names look like "
-            f"{specs[0].name} (see `brdfval db list`)"
+            f"{all_names[0]} (see `brdfval db list`)"
         )
     wanted = set(names)
-    return [s for s in specs if s.name in wanted]
+    return [n for n in all_names if n in wanted]
 
 
 def _complete_bin(path: Path) -> bool:
@@ -208,23 +219,25 @@ def build_database(
     """
     folder = Path(out).expanduser() if out is not None else default_database_path(seed)
     _prepare_folder(folder, seed, noise)
-    specs = material_specs(seed)
-    todo = [s for s in _select(specs, names) if not _complete_bin(folder / f"{s.name}.bin")]
+    all_names = material_names()
+    todo = [material_spec(n, seed) for n in _select(all_names, names)
+            if not _complete_bin(folder / f"{n}.bin")]
     entries: dict[str, dict[str, Any]] = {}
     if todo:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(todo), unit="material", desc=f"synthesising into {folder.name}",
-                   disable=not progress, dynamic_ncols=True)
+        bar = None
         try:
             if workers <= 1 or len(todo) <= 2:
+                bar = _bar(tqdm, len(todo), folder, progress)
                 for s in todo:
                     entries[s.name] = _build_one(str(folder), s.index, seed, noise)
                     bar.update()
             else:
-                context = multiprocessing.get_context("spawn")
-                with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context) as pool:
+                n_workers = min(workers, len(todo))
+                with ProcessPoolExecutor(max_workers=n_workers, mp_context=_pool_context()) as pool:
                     pending = {pool.submit(_build_one, str(folder), s.index, seed, noise) for s in todo}
+                    bar = _bar(tqdm, len(todo), folder, progress)  # its monitor thread after the fork
                     try:
                         while pending:
                             done, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -237,26 +250,32 @@ def build_database(
                             future.cancel()
                         raise
         finally:
-            bar.close()
-    _write_index(folder, specs, seed, noise, entries)
+            if bar is not None:
+                bar.close()
+    _write_index(folder, all_names, seed, noise, entries)
     return folder
 
 
+def _bar(tqdm, total: int, folder: Path, progress: bool):
+    return tqdm(total=total, unit="material", desc=f"synthesising into {folder.name}", disable=not progress,
+                dynamic_ncols=True)
+
+
 def _write_index(
-    folder: Path, specs: list[MaterialSpec], seed: int, noise: float, fresh: dict[str, dict[str, Any]]
+    folder: Path, all_names: list[str], seed: int, noise: float, fresh: dict[str, dict[str, Any]]
 ) -> None:
     materials = []
-    for s in specs:
-        path = folder / f"{s.name}.bin"
-        if s.name in fresh:
-            materials.append(fresh[s.name])
+    for name in all_names:
+        path = folder / f"{name}.bin"
+        if name in fresh:
+            materials.append(fresh[name])
         elif _complete_bin(path):
-            materials.append(_file_facts(path, s))
+            materials.append(_file_facts(path, material_spec(name, seed)))
     counts = {c: sum(1 for m in materials if m["category"] == c) for c in CLASS_ORDER}
     index = dict(_manifest(seed, noise))
     index.update(
         count=len(materials),
-        complete=len(materials) == len(specs),
+        complete=len(materials) == len(all_names),
         default_alignment_template=DEFAULT_ALIGNMENT_TEMPLATE,
         category_counts=counts,
         materials=materials,
