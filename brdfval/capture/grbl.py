@@ -98,6 +98,7 @@ class GrblConnection:
         self.reader = LineReader(self.port)
         self.retry_count = 0
         self.banner = ""
+        self.messages: list[str] = []
         if reset:
             self.soft_reset()
 
@@ -133,6 +134,9 @@ class GrblConnection:
                 line = self._readline(deadline)
                 if line.startswith("Grbl "):
                     self.banner = line
+                    # the unlock hint follows the banner at once when homing is required
+                    while (extra := self._readline(time.monotonic() + 0.05)).startswith("["):
+                        self.messages.append(extra)
                     return line
         raise ReplyTimeout(f"no GRBL banner after a soft reset on {self.port.port!r} within {self.timeout} s")
 

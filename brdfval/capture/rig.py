@@ -185,14 +185,16 @@ class Rig:
         """Rig from a mapping (the form `to_dict` writes)."""
         doc = dict(doc)
         axes_doc = doc.pop("axes", None)
-        axes = DEFAULT_AXES
+        axes = list(DEFAULT_AXES)
         if axes_doc is not None:
-            defaults = {a.name: a for a in DEFAULT_AXES}
-            built = []
+            # an entry naming a default axis updates it; any other entry replaces the axis in its slot
+            names = [a.name for a in DEFAULT_AXES]
             for i, entry in enumerate(axes_doc):
-                base = defaults.get(entry.get("name"), DEFAULT_AXES[i] if i < 4 else DEFAULT_AXES[0])
-                built.append(replace(base, **entry))
-            axes = tuple(built)
+                slot = names.index(entry["name"]) if entry.get("name") in names else i
+                if slot >= len(axes):
+                    raise BRDFValueError(f"axis entry {i} ({entry.get('name')!r}) beyond the rig's 4 axes")
+                axes[slot] = replace(axes[slot], **entry)
+        axes = tuple(axes)
         known = {f for f in cls.__dataclass_fields__ if f != "axes"}
         unknown = set(doc) - known
         if unknown:

@@ -329,11 +329,9 @@ class GonioSimulator:
             self.clock.advance(self.latency_s + 10.0 * (in_bytes + len(reply or b"")) / self.baudrate)
             if reply is None:
                 return
-            if self._chance("drop"):
-                self.counts["drop"] += 1
+            if self._fault("drop"):
                 return
-            if self._chance("garble"):
-                self.counts["garble"] += 1
+            if self._fault("garble"):
                 b = bytearray(reply)
                 for i in self._fault_rng.integers(0, max(1, len(b) - 2), size=2):
                     b[int(i)] = int(self._fault_rng.integers(33, 127))
