@@ -37,6 +37,8 @@ sampling : string
     ``"table"`` (default) or ``"cosine"`` (cosine-weighted sampling only, for comparisons).
 defensive : float
     Probability of the cosine lobe in the sampling mixture, default 0.2 (in [0, 1]).
+name : string
+    Shown by ``str(bsdf)``; default the table's name (``utia_dict`` passes it).
 
 Exposed through ``mi.traverse``: ``values`` (the tensor; changing it rebuilds the sampling
 density) and ``scale``.
@@ -114,7 +116,7 @@ def _define(mi: Any, dr: Any) -> type:
         def __init__(self, props: mi.Properties) -> None:
             mi.BSDF.__init__(self, props)
             array, tensor, name = _load_values(props, mi)
-            self.m_name = name
+            self.m_name = str(props.get("name", name))
             self.m_transpose = bool(props.get("transpose", False))
             if self.m_transpose:  # the table's illumination index taken from wo, view from wi
                 if array is None:
@@ -167,6 +169,11 @@ def _define(mi: Any, dr: Any) -> type:
             self._pack()
             if array is None:
                 array = np.asarray(self.m_values.numpy(), dtype=np.float64)
+            if not np.isfinite(array).all():
+                raise BRDFValueError(
+                    f"utia BSDF {self.m_name!r}: the table holds {int((~np.isfinite(array)).sum())} "
+                    "non-finite values"
+                )
             tables = utia_sampling.sampling_tables(array)
             self.m_density = self._buffer(tables.density)
             self.m_cdf = self._buffer(tables.cdf)

@@ -79,7 +79,7 @@ def utia_dict(table: BRDFTable | np.ndarray, *, by_key: bool = False, **options:
             "utia_dict: choose a Mitsuba variant first (brdfval.mitsuba_env.import_mitsuba())"
         )
     table = _as_table(table)
-    entry: dict[str, Any] = {"type": "utia"}
+    entry: dict[str, Any] = {"type": "utia", "name": table.name}
     if by_key:
         entry["table_key"] = register_table(table)
     else:

@@ -142,7 +142,7 @@ def test_filename_in_xml_and_dict(mi, aniso_table, tmp_path):
     expected = _eval(mi, reference, wi, wo)
     for bsdf in (from_xml, from_bin, from_key):
         np.testing.assert_allclose(_eval(mi, bsdf, wi, wo), expected, rtol=1e-3, atol=1e-6)
-    assert "UTIABSDF" in str(from_xml)
+    assert "UTIABSDF" in str(from_xml) and "m900_two_highlight01" in str(reference)
     bm.unregister_table(key)
     with pytest.raises(Exception, match="no table registered under .aniso-test"):
         mi.load_dict({"type": "utia", "table_key": key})
@@ -157,6 +157,10 @@ def test_bad_properties_are_refused(mi, aniso_table):
         mi.load_dict({"type": "utia", "values": mi.TensorXf(np.ones(10, dtype=np.float32))})
     with pytest.raises(Exception, match="sampling"):
         mi.load_dict(bm.utia_dict(aniso_table, sampling="uniform"))
+    bad = np.ones((3, 6, 48, 6, 48), dtype=np.float32)
+    bad[1, 2, 3, 4, 5] = np.nan
+    with pytest.raises(Exception, match="1 non-finite"):
+        mi.load_dict({"type": "utia", "values": mi.TensorXf(bad)})
     with pytest.raises(Exception, match="does not exist"):
         mi.load_dict({"type": "utia", "filename": "/nonexistent/m000_none.bin"})
 
