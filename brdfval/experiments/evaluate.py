@@ -260,7 +260,7 @@ class _Executor:
         if scheduler:
             from distributed import Client
 
-            self._client = Client(scheduler, set_as_default=False)
+            self._client = Client(scheduler)
         elif workers > 1:
             import multiprocessing
 
