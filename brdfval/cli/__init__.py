@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.preprocess",
     "brdfval.cli.evaluate",
     "brdfval.cli.capture",
+    "brdfval.cli.sampling",
 )
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,28 +22,23 @@ def database_names(db: Any) -> list[str]:
     return [t.name for t in db]
 
 
-def database_truth(db: Any) -> NDArray:
+def database_truth(db: Any, transform: Callable[[BRDFTable], BRDFTable] | None = None) -> NDArray:
     """Values of every material at the 29,161 reciprocal samples, stacked as ``(29161, 3 * M)``.
 
     Column ``3 * j + c`` is channel ``c`` of material ``j``. ``db`` is a
-    `brdfval.data.database.Database` (its ``values`` of shape ``(M, 3, 6, 48, 6, 48)``, possibly
-    memory-mapped; read one material at a time) or a sequence of `BRDFTable`.
+    `brdfval.data.database.Database` or a sequence of `BRDFTable` (one material is read at a time,
+    so the stacked matrix, 0.7 MB per material, is all that is held). ``transform`` (for example
+    anisotropy alignment) is applied to each table first.
     """
     p = reciprocal_positions()
     idx = (slice(None), p[:, 0], p[:, 1], p[:, 2], p[:, 3])
-    if isinstance(db, BRDFTable):
-        db = [db]
-    if hasattr(db, "values") and not isinstance(db, Sequence):
-        values = db.values
-        m = len(values)
-        get = lambda j: np.asarray(values[j])  # noqa: E731
-    else:
-        tables = list(db)
-        m = len(tables)
-        get = lambda j: tables[j].values  # noqa: E731
+    tables = [db] if isinstance(db, BRDFTable) else db
+    m = len(tables)
     if m == 0:
         raise BRDFValueError("the database holds no materials")
     out = np.empty((N_RECIPROCAL_SAMPLES, 3 * m))
-    for j in range(m):
-        out[:, 3 * j : 3 * j + 3] = get(j)[idx].T
+    for j, table in enumerate(tables):
+        if transform is not None:
+            table = transform(table)
+        out[:, 3 * j : 3 * j + 3] = table.values[idx].T
     return out

@@ -11,8 +11,9 @@ The 48 samples of the alignment slice (`brdfval.preprocessing.alignment.alignmen
 the one definition of that slice) are placed first and never removed; they count towards ``count``.
 Step 1 then adds one sample to each subspace the slice does not touch.
 
-The database should be anisotropy-aligned first (Section 5) for the pattern to serve every
-material; the materials' errors are summed on their own (relative) scales, as the paper's PSNR is.
+By default every material is first rotated onto the anisotropy axis of the alignment template
+(Section 5), so the pattern lives in the aligned frame, as the template methods' patterns do; the
+materials' errors are summed on their own (relative) scales, as the paper's PSNR is.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ def global_pattern(
     workers: int = 2,
     progress: bool = False,
     reserve_alignment: bool = True,
+    align: bool = True,
     compress: float | None = 1e-9,
 ) -> SamplingPattern:
     """One fixed pattern of ``count`` samples for every material of ``db`` (Algorithm 1 on a database).
@@ -68,11 +70,21 @@ def global_pattern(
         Threads of the linear algebra (BLAS) used by the spline updates.
     reserve_alignment
         Place the alignment slice first and keep it (the paper's setting).
+    align
+        Rotate every material onto the alignment template's anisotropy axis first
+        (`brdfval.preprocessing.alignment.align`, Section 5), so the pattern is in the aligned frame.
     compress
         Energy fraction dropped when compressing the stacked truth (`Algorithm1`); the
         benchmark records its effect on the PSNR. None: no compression.
     """
-    truth = database_truth(db)
+    transform = None
+    if align:
+        from brdfval.preprocessing.alignment import align as align_table
+
+        def transform(table):
+            return align_table(table)[0]
+
+    truth = database_truth(db, transform)
     reserved = alignment_sample_ids() if reserve_alignment else np.empty(0, dtype=np.int64)
     with _blas_threads(workers):
         algo = Algorithm1(truth, reserved=reserved, compress=compress)
@@ -87,6 +99,7 @@ def global_pattern(
             "passes": int(passes),
             "reserved_alignment_samples": int(len(reserved)),
             "compress": compress,
+            "aligned": bool(align),
             "materials": len(names),
             "psnr_history": [[k, round(v, 4)] for k, v in algo.history],
         },
