@@ -23,8 +23,8 @@ Detection
 ---------
 Only lines through at least 12 raw samples are used (a raw spacing along the line of at most
 30 degrees; linear interpolation over coarser spacings hurt in the measurement). A line is a
-highlight when it is a ridge: the median luminance of its samples exceeds the medians of both
-neighbouring parallel lines by the factor ``1 + threshold``. Medians make the test blind to the
+highlight when it is a ridge: the median luminance of its samples exceeds the medians of the two
+nearest parallel lines on either side by the factor ``1 + threshold``. Medians make the test blind to the
 few bright samples where the specular line crosses a candidate anti-diagonal.
 `brdfval.preprocessing.resample` looks for anisotropic lines at equal elevations only: between
 different elevations the fibre highlight is a curve, not an anti-diagonal, and straight lines
@@ -138,10 +138,14 @@ def line_medians(phi_i: NDArray, phi_v: NDArray, lum: NDArray, kind: str) -> tup
 
 
 def _ridge_ratios(c: NDArray, counts: NDArray, medians: NDArray, min_nodes: int) -> NDArray:
-    """Median of each line over the larger median of its two neighbouring parallel lines."""
-    left = np.roll(medians, 1)
-    right = np.roll(medians, -1)
-    neighbour = np.maximum(left, right)
+    """Median of each line over the largest median of the two parallel lines on either side.
+
+    Two on each side, not one: at equal elevations consecutive anti-diagonals through raw samples
+    hold azimuth differences of alternating parity, so a function of ``phi_i - phi_v`` alone (a
+    rough diffuse back-scatter) makes every other line look like a ridge against its immediate
+    neighbours, but not against the next-but-one.
+    """
+    neighbour = np.max([np.roll(medians, k) for k in (-2, -1, 1, 2)], axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(neighbour > 0, medians / neighbour, np.inf)
     return np.where(counts >= min_nodes, ratio, 0.0)
@@ -153,8 +157,8 @@ def detect_highlights(phi_i: NDArray, phi_v: NDArray, lum: NDArray, threshold: f
     """Find the specular and anisotropic highlight lines of one raw subspace.
 
     A highlight is a ridge: a line through at least ``min_nodes`` raw samples whose median
-    luminance exceeds the medians of both neighbouring parallel lines (through raw samples) by the
-    factor ``1 + threshold``. The specular highlight is the ridge ``phi_v = phi_i + pi``;
+    luminance exceeds the medians of the two nearest parallel lines (through raw samples) on
+    either side by the factor ``1 + threshold``. The specular highlight is the ridge ``phi_v = phi_i + pi``;
     anisotropic highlights are ridges among the anti-diagonals ``phi_i + phi_v = c``, the
     strongest first, at most ``max_anisotropic`` of them (Table 1: one or two), at least 30
     degrees apart. Medians make the test blind to the few bright samples where the specular line
@@ -178,7 +182,7 @@ def detect_highlights(phi_i: NDArray, phi_v: NDArray, lum: NDArray, threshold: f
     c, counts, medians = line_medians(phi_i, phi_v, lum, "diag")
     ratios = _ridge_ratios(c, counts, medians, min_nodes)
     spec = np.abs(wrap_angle(c - np.pi)) < _ON_LINE
-    if spec.any() and len(c) >= 3:
+    if spec.any() and len(c) >= 5:
         ratio = float(ratios[spec][0])
         if ratio > 1.0 + threshold:
             found.specular = True
@@ -186,7 +190,7 @@ def detect_highlights(phi_i: NDArray, phi_v: NDArray, lum: NDArray, threshold: f
     if not anisotropic:
         return found
     c, counts, medians = line_medians(phi_i, phi_v, lum, "anti")
-    if len(c) < 3:
+    if len(c) < 5:
         return found
     ratios = _ridge_ratios(c, counts, medians, min_nodes)
     for k in np.argsort(-ratios, kind="stable"):
