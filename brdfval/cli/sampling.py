@@ -48,9 +48,26 @@ def _sample(args: argparse.Namespace) -> int:
             )
             for c in counts
         ]
-    else:
+    elif args.method != "uniform":  # methods registered in brdfval.sampling.METHODS
+        from brdfval.sampling import METHODS
+
+        if not args.brdf:
+            raise BRDFValueError(f"--method {args.method} needs --brdf FILE (the query material)")
+        table = read_brdf(args.brdf, clamp_negatives=args.clamp)
+        patterns = [METHODS[args.method](table=table, count=c, db=args.db, passes=args.passes)
+                    for c in counts]
+    elif args.method == "uniform":
         db = None if args.untuned else load_db(args.db)
         patterns = uniform_patterns(counts, db, progress=True)
+    else:  # a method registered by another module (proposed1, proposed2, lincomb, slices, ...)
+        from brdfval.sampling.template_methods import sample_to_file
+
+        if not args.brdf:
+            raise BRDFValueError(f"--method {args.method} needs --brdf FILE (the query material)")
+        for c, path in zip(counts, paths, strict=True):
+            result = sample_to_file(args.method, args.brdf, args.db, c, str(path), args.passes)
+            print(f"wrote {path} ({args.method}, {result.pattern.count} samples)")
+        return 0
     for pattern, path in zip(patterns, paths, strict=True):
         write_pattern(pattern, path)
         print(f"wrote {path} ({pattern.method}, {pattern.count} samples)")
@@ -96,16 +113,16 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from brdfval.sampling import DEFAULT_PASSES, PAPER_COUNTS
+    from brdfval.sampling import DEFAULT_PASSES, METHODS, PAPER_COUNTS
 
     p = add_command(
         subparsers, "sample", "compute sparse sampling patterns (adaptive, global, uniform)",
         "brdfval sample --method adaptive --count 1438 --brdf m072_fabric107.bin --out adaptive.json",
-        description="Compute sampling patterns (Filip & Vavra 2014, Sections 6 and 8). adaptive needs "
-        "--brdf; global and uniform use --db or the built-in database. With several counts, --out "
-        "may contain {count}; otherwise NAME_<count>.json files are written.",
+        description="Compute sampling patterns (Filip & Vavra 2014, Sections 6-8). adaptive and the "
+        "template methods need --brdf; global and uniform use --db or the built-in database. "
+        "With several counts, --out may contain {count}; otherwise NAME_<count>.json files are written.",
     )
-    p.add_argument("--method", choices=("adaptive", "global", "uniform"), required=True)
+    p.add_argument("--method", choices=tuple(METHODS), required=True)
     p.add_argument("--count", type=int, nargs="+", default=list(PAPER_COUNTS),
                    help="sample count(s)")
     p.add_argument("--brdf", help="material file for adaptive (.bin, .exr, ...)")
