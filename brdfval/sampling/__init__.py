@@ -40,3 +40,8 @@ METHODS: dict[str, Callable] = {
 def register_method(name: str, function: Callable) -> None:
     """Add a sampling method to `METHODS` (for the modules of other methods)."""
     METHODS[name] = function
+
+
+from brdfval.sampling.template_methods import register_template_methods  # noqa: E402
+
+register_template_methods(register_method)

@@ -27,7 +27,10 @@ from brdfval.errors import BRDFValueError
 from brdfval.sampling.measurement import Measurer, SamplingResult, Steps, StepSource, TableMeasurer, run_steps
 from brdfval.sampling.templates import TemplateLibrary
 
-__all__ = ["METHOD_SPECS", "MethodSpec", "steps_for", "select", "sample_source", "reconstruct_method"]
+__all__ = [
+    "METHOD_SPECS", "MethodSpec", "steps_for", "select", "sample_source", "reconstruct_method",
+    "sample_table", "sample_to_file", "register_template_methods",
+]
 
 
 @dataclass(frozen=True)
@@ -134,31 +137,70 @@ def reconstruct_method(method: str, pattern: SamplingPattern, values: ArrayLike,
     return reconstruct(pattern.positions, values, name=name)
 
 
-ReconstructFn = Callable[[SamplingPattern, ArrayLike], BRDFTable]
 
 
-def sample_to_file(method: str, brdf: str, db: str | None, count: int, out: str,
-                   passes: int | None = None, **params: Any) -> SamplingResult:
-    """What ``brdfval sample --method M --brdf QUERY --db DIR --count N --out PATTERN.json`` does.
+def _open_database(db):
+    from brdfval.data.database.store import Database, load_database
 
-    The query file is read, but the method sees it only through a `TableMeasurer` (the positions
-    it asks for). The query is excluded from the database when it is one of its materials (by
-    name). proposed1's adaptive patterns are computed once and cached next to the database
-    (`brdfval.sampling.pattern_store.default_store_root`).
+    return db if isinstance(db, Database) else load_database(db)
+
+
+def sample_table(method: str, query: BRDFTable, db=None, count: int = 1438, passes: int | None = None,
+                 **params: Any) -> SamplingResult:
+    """Sample a query table with a database-driven method, reading it only where the method asks.
+
+    Parameters
+    ----------
+    method
+        ``proposed1``, ``proposed2``, ``lincomb``, ``slices`` or ``oracle``.
+    query
+        The material to measure (seen only through a `TableMeasurer`).
+    db
+        A `Database`, a database folder, or ``None`` for the built-in database (not opened for
+        ``slices``). The query is excluded from it when it is one of its materials (by name).
+    count
+        Number of samples.
+    passes
+        Algorithm 1 passes of the template patterns (proposed1, oracle); they are computed once
+        and cached next to the database (`brdfval.sampling.pattern_store.default_store_root`).
     """
-    from brdfval.data.database.store import load_database
-    from brdfval.data.formats import read_brdf
-    from brdfval.data.formats.pattern import write_pattern
     from brdfval.sampling.pattern_store import AdaptivePatternStore, database_digest, default_store_root
 
-    query = read_brdf(brdf)
+    _check(method)
     library = None
     if method != "slices":
-        database = load_database(db)
+        database = _open_database(db)
         store = AdaptivePatternStore(default_store_root(database.path), passes,
                                      database_digest(database.path)[:12])
         library = TemplateLibrary.from_database(database, pattern_source=store.source(database))
     exclude = query.name if library is not None and query.name in library.names else None
-    result = select(method, TableMeasurer(query), library, int(count), exclude, **params)
+    return select(method, TableMeasurer(query), library, int(count), exclude, **params)
+
+
+def sample_to_file(method: str, brdf: str, db=None, count: int = 1438, out: str = "pattern.json",
+                   passes: int | None = None, **params: Any) -> SamplingResult:
+    """``brdfval sample --method M --brdf QUERY --db DIR --count N --out PATTERN.json``."""
+    from brdfval.data.formats import read_brdf
+    from brdfval.data.formats.pattern import write_pattern
+
+    result = sample_table(method, read_brdf(brdf), db, count, passes, **params)
     write_pattern(result.pattern, out)
     return result
+
+
+def _registry_function(method: str) -> Callable[..., SamplingPattern]:
+    def pattern(table: BRDFTable, count: int, db=None, passes: int | None = None, **params: Any):
+        return sample_table(method, table, db, count, passes, **params).pattern
+
+    pattern.__name__ = f"{method}_pattern"
+    pattern.__doc__ = f"{METHOD_SPECS[method].summary} (`sample_table`)."
+    return pattern
+
+
+def register_template_methods(register: Callable[[str, Callable], None]) -> None:
+    """Register proposed1, proposed2, lincomb, slices and oracle with ``register(name, function)``.
+
+    Each function is ``f(table=QUERY, count=N, db=DB_OR_PATH, passes=P) -> SamplingPattern``.
+    """
+    for name in METHOD_SPECS:
+        register(name, _registry_function(name))
