@@ -223,3 +223,33 @@ def test_scalar_variant_smoke(random_table, tmp_path):
     wo = np.array([-0.2, 0.5, 0.7]) / np.linalg.norm([-0.2, 0.5, 0.7])
     expected = evaluate_directions(random_table, wi, wo)[0] * wo[2]
     np.testing.assert_allclose(got, expected, rtol=1e-4)
+
+
+def test_several_bsdfs_in_one_scene(mi, aniso_table, iso_table):
+    """Two utia instances and a built-in BSDF: Mitsuba dispatches through a symbolic vcall."""
+    import brdfval_mitsuba as bm
+
+    def render(objects: dict) -> np.ndarray:
+        scene = {
+            "type": "scene", "integrator": {"type": "path", "max_depth": 4},
+            "sensor": {"type": "perspective", "fov": 40,
+                       "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 6], target=[0, 0, 0],
+                                                                  up=[0, 1, 0]),
+                       "film": {"type": "hdrfilm", "width": 32, "height": 16},
+                       "sampler": {"type": "independent", "sample_count": 16}},
+            "env": {"type": "constant", "radiance": 1.0},
+        }
+        scene.update(objects)
+        return np.array(mi.render(mi.load_dict(scene), seed=3))
+
+    left = {"type": "sphere", "center": [-1.2, 0, 0], "radius": 1.0, "bsdf": bm.utia_dict(aniso_table)}
+    right = {"type": "sphere", "center": [1.2, 0, 0], "radius": 1.0,
+             "bsdf": bm.utia_dict(iso_table, rotation=10.0)}
+    floor = {"type": "rectangle", "bsdf": {"type": "diffuse"},
+             "to_world": mi.ScalarTransform4f().translate([0, -1, 0]).rotate([1, 0, 0], -90).scale(5)}
+    both = render({"left": left, "right": right, "floor": floor})
+    assert np.isfinite(both).all() and both[:, 16:].mean() > 0.1
+    # a second utia BSDF on a small sphere far behind the camera: same image as one BSDF alone
+    hidden = {"type": "sphere", "center": [0, 0, 40], "radius": 0.5, "bsdf": bm.utia_dict(iso_table)}
+    np.testing.assert_allclose(render({"left": left, "hidden": hidden}), render({"left": left}),
+                               rtol=0.02, atol=0.02)
