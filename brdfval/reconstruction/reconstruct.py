@@ -81,9 +81,9 @@ def reconstruct_samples(
         docstring describes.
     """
     ids = np.asarray(ids, dtype=np.int64).ravel()
-    y = np.asarray(values, dtype=np.float64).reshape(len(ids), -1)
     if len(ids) == 0:
         raise BRDFValueError("cannot reconstruct a BRDF from zero samples")
+    y = np.asarray(values, dtype=np.float64).reshape(len(ids), -1)
     sub_of, node_of = _id_to_location()
     sub, node = sub_of[ids], node_of[ids]
     out = np.zeros((N_RECIPROCAL_SAMPLES, y.shape[1]))
