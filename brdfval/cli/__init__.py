@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.evaluate",
     "brdfval.cli.capture",
     "brdfval.cli.sampling",
+    "brdfval.cli.report",
 )
 
 

@@ -205,43 +205,23 @@ def _material_section(
         for scene in scenes:
             out_dir = assets / f"render_{name}_{scene}"
             outcome = compare_renderings(reference, candidates, scene=scene, spp=spp,
-                                         out_dir=out_dir, width=resolution, height=resolution)
-            grid_png = _find_grid_png(out_dir, outcome)
-            metrics = _metrics_rows(outcome, out_dir)
+                                         out_dir=out_dir, width=resolution, height=resolution,
+                                         progress=False)
+            grid_png = Path(outcome["files"]["grid_png"])
             section["renderings"].append({
                 "scene": scene,
                 "src": grid_png.relative_to(assets.parent).as_posix(),
-                "metrics": metrics,
+                "metrics": _metrics_rows(outcome),
             })
     return section
 
 
-def _find_grid_png(out_dir: Path, outcome: Any) -> Path:
-    if isinstance(outcome, dict):
-        for key in ("grid_png", "png", "grid"):
-            if key in outcome and str(outcome[key]).endswith(".png"):
-                return Path(outcome[key])
-    pngs = sorted(out_dir.glob("*.png"))
-    if not pngs:
-        raise FileNotFoundError(f"comparison in {out_dir} wrote no PNG grid")
-    return pngs[0]
-
-
-def _metrics_rows(outcome: Any, out_dir: Path) -> list[dict[str, str]]:
-    metrics_path = out_dir / "metrics.json"
-    data = json.loads(metrics_path.read_text()) if metrics_path.is_file() else outcome
-    per = data.get("candidates", data) if isinstance(data, dict) else {}
-    rows = []
-    for cand, values in per.items():
-        if not isinstance(values, dict):
-            continue
-        rows.append({
-            "name": cand,
-            "psnr": _fmt(values.get("psnr")),
-            "ciede2000": _fmt(values.get("ciede2000"), 3),
-            "flip": _fmt(values.get("flip"), 4),
-        })
-    return rows
+def _metrics_rows(outcome: dict[str, Any]) -> list[dict[str, str]]:
+    return [
+        {"name": name, "psnr": _fmt(m.get("psnr_db")), "ciede2000": _fmt(m.get("ciede2000"), 3),
+         "flip": _fmt(m.get("flip"), 4)}
+        for name, m in outcome["metrics"].items()
+    ]
 
 
 def build_report(
