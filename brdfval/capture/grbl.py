@@ -211,7 +211,7 @@ class GrblMotion(MotionController):
         self._letters = [a.letter for a in rig.axes]
 
     def _start_home(self) -> None:
-        self.conn.send("$H", timeout=self.motion_timeout_s + 600.0)
+        self.conn.send("$H", timeout=self.motion_timeout_s + self.move_time_factor * 400.0)
 
     def _start_moves(self, axes: list[int], targets_deg: NDArray) -> None:
         words = " ".join(f"{self._letters[k]}{float(t):.4f}" for k, t in zip(axes, targets_deg, strict=True))

@@ -69,7 +69,9 @@ def open_port(
     if str(port).startswith("sim://") and "brdfval.capture" not in serial.protocol_handler_packages:
         serial.protocol_handler_packages.append("brdfval.capture")
     try:
-        return serial.serial_for_url(str(port), baudrate=baudrate, timeout=timeout, write_timeout=timeout)
+        return serial.serial_for_url(
+            str(port), baudrate=baudrate, timeout=timeout, write_timeout=max(2.0, timeout)
+        )
     except (serial.SerialException, ValueError, OSError) as exc:
         raise InstrumentDisconnected(f"cannot open serial port {port!r}: {exc}") from exc
 

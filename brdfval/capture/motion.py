@@ -32,10 +32,16 @@ class MotionController(ABC):
         Wall-clock seconds a move may take beyond its modelled duration before `MotionTimeout`.
     poll_s
         Longest pause between status polls (polling starts at once and backs off to this).
+    move_time_factor
+        A move may last ``motion_timeout_s + move_time_factor * modelled duration`` of wall-clock
+        time (0 for a simulator on a virtual clock).
     """
 
-    def __init__(self, rig: Rig, motion_timeout_s: float = 30.0, poll_s: float = 0.05) -> None:
+    def __init__(
+        self, rig: Rig, motion_timeout_s: float = 30.0, poll_s: float = 0.05, move_time_factor: float = 2.0
+    ) -> None:
         self.rig = rig
+        self.move_time_factor = float(move_time_factor)
         self.motion_timeout_s = float(motion_timeout_s)
         self.poll_s = float(poll_s)
         self.homed = False
@@ -87,7 +93,9 @@ class MotionController(ABC):
     def home(self) -> None:
         """Home all axes (required before absolute moves) and wait for the end of it."""
         self._start_home()
-        self._last = self.wait_idle(self.motion_timeout_s + 600.0 / min(a.max_speed for a in self.rig.axes))
+        self._last = self.wait_idle(
+            self.motion_timeout_s + self.move_time_factor * 400.0 / min(a.max_speed for a in self.rig.axes)
+        )
         self.homed = True
 
     def positions(self) -> NDArray:
@@ -112,7 +120,7 @@ class MotionController(ABC):
             if moving:
                 self._start_moves(moving, target[moving])
                 expected = float(self.rig.move_time(current, target))
-                readback = self.wait_idle(self.motion_timeout_s + 2.0 * expected)
+                readback = self.wait_idle(self.motion_timeout_s + self.move_time_factor * expected)
             else:
                 readback = self._read_positions()
             err = np.abs(readback - self.rig.quantise(target))

@@ -115,6 +115,7 @@ def connect(
     timeout: float = 0.5,
     retries: int = 3,
     motion_timeout_s: float = 30.0,
+    move_time_factor: float = 2.0,
 ) -> Instrument:
     """Connect to a rig: motion (and by default the light) on ``port``, camera on ``camera_port``.
 
@@ -128,14 +129,16 @@ def connect(
 
     if dialect == "zaber":
         conn = ZaberConnection(port, timeout=timeout, retries=retries)
-        motion: MotionController = ZaberMotion(conn, rig, motion_timeout_s=motion_timeout_s)
+        motion: MotionController = ZaberMotion(
+            conn, rig, motion_timeout_s=motion_timeout_s, move_time_factor=move_time_factor
+        )
         light_conn = (
             conn if light_port is None else ZaberConnection(light_port, timeout=timeout, retries=retries)
         )
         light: Light = ZaberLamp(light_conn)
     elif dialect == "grbl":
         conn = GrblConnection(port, timeout=timeout, retries=retries)
-        motion = GrblMotion(conn, rig, motion_timeout_s=motion_timeout_s)
+        motion = GrblMotion(conn, rig, motion_timeout_s=motion_timeout_s, move_time_factor=move_time_factor)
         light_conn = (
             conn if light_port is None else GrblConnection(light_port, timeout=timeout, retries=retries)
         )
@@ -160,9 +163,9 @@ def connect(
 
 @dataclass
 class RunResult:
-    """What a finished run produced."""
+    """What a finished run produced (``table`` None when the run was made with ``assemble=False``)."""
 
-    table: BRDFTable
+    table: BRDFTable | None
     directions: NDArray
     values: NDArray
     summary: dict[str, Any]
@@ -209,8 +212,10 @@ class _Runner:
         return means, sats
 
     def references(self, stage: str) -> None:
-        """Dark frames (light off) and the white reference, journaled."""
+        """Dark frames (light off) and the white reference, both at the white geometry, journaled."""
         light = self.inst.light
+        target, _ = self.rig.axis_positions([self.plan.white_geometry])
+        readback = self._move(self.rig.quantise(target[0]))
         light.off()
         means, sats = self._frames("sample", lit=False)
         self.journal.append(
@@ -223,8 +228,6 @@ class _Runner:
                 "saturated": sats,
             }
         )
-        target, _ = self.rig.axis_positions([self.plan.white_geometry])
-        readback = self._move(self.rig.quantise(target[0]))
         light.on()
         means, sats = self._frames("white")
         self.journal.append(
@@ -368,9 +371,13 @@ def _white_reflectance(run_dir: Path) -> float:
 
 
 def results_from_journal(
-    run_dir: str | Path, plan: CapturePlan | None = None
-) -> tuple[BRDFTable, NDArray, NDArray, dict]:
-    """The table, directions and BRDF values computed from a run's journal alone."""
+    run_dir: str | Path, plan: CapturePlan | None = None, assemble: bool = True
+) -> tuple[BRDFTable | None, NDArray, NDArray, dict]:
+    """The table, directions and BRDF values computed from a run's journal alone.
+
+    ``assemble=False`` skips building the table (``None``), which for sparse plans means a
+    reconstruction.
+    """
     run_dir = Path(run_dir)
     plan = plan or read_plan(run_dir / "plan.json")
     journal = Journal(run_dir / JOURNAL_NAME)
@@ -394,11 +401,13 @@ def results_from_journal(
     directions = np.array([r["direction"] for r in samples], dtype=np.float64).reshape(-1, 4)
     grid = np.array([r["grid"] for r in samples], dtype=np.int64).reshape(-1, 4)
     name = f"captured_{plan.source_material or plan.method}"
-    if plan.kind == "bonn":
+    table = None
+    if assemble and plan.kind == "bonn":
         table = table_from_bonn(directions, values, name=name)
-    else:
+    elif assemble:
         table = table_from_grid_samples(grid, values, name=name)
-    table.metadata.update(units=UNITS, samples=len(samples), method=plan.method)
+    if table is not None:
+        table.metadata.update(units=UNITS, samples=len(samples), method=plan.method)
     info = {
         "samples": len(samples),
         "saturated_samples": int(clipped.any(axis=1).sum()),
@@ -413,8 +422,10 @@ def results_from_journal(
 
 
 def _finish(run_dir: Path, plan: CapturePlan, instrument: Instrument, wall: float) -> RunResult:
-    table, directions, values, info = results_from_journal(run_dir, plan)
-    write_brdf(table, run_dir / "table.bin")
+    meta = json.loads((run_dir / "run.json").read_text())
+    table, directions, values, info = results_from_journal(run_dir, plan, assemble=meta.get("assemble", True))
+    if table is not None:
+        write_brdf(table, run_dir / "table.bin")
     np.savez(run_dir / "samples.npz", directions=directions, values=values)
     info.update(wall_s=wall, planned_s=plan.estimate.get("planned_s"))
     if instrument.sim is not None:
@@ -470,8 +481,12 @@ def run_capture(
     white_reflectance: float = 0.99,
     plan_path: str | Path | None = None,
     durable: bool = True,
+    assemble: bool = True,
 ) -> RunResult:
     """Run a capture into a new ``run_dir`` (see the module docstring).
+
+    ``durable=False`` skips the per-record fsync (for tests that do not kill the process);
+    ``assemble=False`` leaves out the final table (`RunResult.table` is None).
 
     Raises an `InstrumentError` subclass on a fault that retries did not cure; the journal is then
     complete up to the last sample and `resume_capture` continues the run.
@@ -486,6 +501,7 @@ def run_capture(
         write_plan(plan, run_dir / "plan.json")
     meta = {
         "plan_digest": plan.digest(),
+        "assemble": bool(assemble),
         "white_reflectance": white_reflectance,
         "source": "plan" if source is None or isinstance(source, FixedPattern) else type(source).__name__,
         **instrument.description,

@@ -93,7 +93,8 @@ def builtin_material(name: str = "m009_fabric01", seed: int = 0) -> BRDFTable:
 @dataclass
 class Faults:
     """Faults to inject: probabilities per command (``drop``, ``garble``, ``reject``, ``lost_steps``,
-    ``timeout``) and one-shot faults at given motion-port command counts (``at``).
+    ``timeout``, ``disconnect``) and one-shot faults (``at``), each armed at a motion-port command
+    count and fired once at the first command from there on that it applies to.
 
     ``parse("drop=0.01,lost_steps@40,disconnect@500")`` builds one from the CLI form.
     """
@@ -222,6 +223,7 @@ class GonioSimulator:
         self.spindle = 0
         self.commands = 0
         self.counts = {k: 0 for k in FAULT_KINDS}
+        self._fired: set[tuple[str, int]] = set()
         self.connected = True
         self._cache: dict[tuple, NDArray] = {}
         self._master: int | None = None
@@ -372,7 +374,11 @@ class GonioSimulator:
         return p > 0 and bool(self._fault_rng.random() < p)
 
     def _one_shot(self, kind: str) -> bool:
-        return self.commands in self.faults.at.get(kind, ())
+        """A one-shot fault armed at command count N fires at the first chance from N on, once."""
+        due = [n for n in self.faults.at.get(kind, ()) if n <= self.commands and (kind, n) not in self._fired]
+        if due:
+            self._fired.add((kind, min(due)))
+        return bool(due)
 
     def _fault(self, kind: str) -> bool:
         hit = self._one_shot(kind) or self._chance(kind)

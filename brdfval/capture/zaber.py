@@ -73,10 +73,11 @@ class ZaberReply:
     data: str
 
     @classmethod
-    def parse(cls, line: str) -> ZaberReply | None:
-        """Parse a reply line; None when it is not a well-formed reply (or its checksum fails)."""
+    def parse(cls, line: str, require_checksum: bool = False) -> ZaberReply | None:
+        """Parse a reply line; None when it is not a well-formed reply or its checksum fails (or is
+        missing, with ``require_checksum``: a garbled ``:`` must not pass as a reply without one)."""
         m = _REPLY.match(line)
-        if not m:
+        if not m or (require_checksum and m.group(8) is None):
             return None
         if m.group(8) is not None and zaber_checksum(line[1 : line.rindex(":")]) != m.group(8):
             return None
@@ -174,7 +175,7 @@ class ZaberConnection:
                 line = raw.decode("ascii", errors="replace").strip()
                 if line.startswith(("#", "!")):  # info continuation and alert messages
                     continue
-                parsed = ZaberReply.parse(line)
+                parsed = ZaberReply.parse(line, require_checksum=True)
                 if parsed is None:
                     problem = f"garbled reply {line!r}"
                     continue

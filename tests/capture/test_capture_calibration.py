@@ -28,8 +28,15 @@ def test_calibration_interpolates_the_white_reference_in_time():
     brackets = [[1.0, 0.01]]
     darks = [{"frames": [[0.0, 0.0, 0.0]]}]
     geo = 0.99 / np.pi * np.cos(np.radians(30))
-    whites = [{"frames": [[geo * 0.01 * k] * 3], "saturated": [[0, 0, 0]], "t_model": t,
-               "direction": [30, 180, 0, 0]} for t, k in ((0.0, 100.0), (1000.0, 90.0))]
+    whites = [
+        {
+            "frames": [[geo * 0.01 * k] * 3],
+            "saturated": [[0, 0, 0]],
+            "t_model": t,
+            "direction": [30, 180, 0, 0],
+        }
+        for t, k in ((0.0, 100.0), (1000.0, 90.0))
+    ]
     cal = Calibration(darks, whites, brackets, 0.99)
     assert cal.constant([0, 500, 1000, 2000])[:, 0] == pytest.approx([100, 95, 90, 90])
     # a sample of BRDF 0.5 at (45, *, 15, *) measured at t=500 (K=95)
@@ -45,6 +52,7 @@ def test_reciprocity_and_complete_grid_assembly(random_table):
     p = reciprocal_positions()
     table = table_from_grid_samples(p[:, [2, 3, 0, 1]], recip.at(p))  # given as the reciprocal twins
     assert np.allclose(table.values, recip.values)
-    keys, means = enforce_reciprocity([[30, 0, 45, 90], [45, 90, 30, 0], [0, 50, 15, 0]],
-                                      [[1, 1, 1], [3, 3, 3], [2, 2, 2]])
+    keys, means = enforce_reciprocity(
+        [[30, 0, 45, 90], [45, 90, 30, 0], [0, 50, 15, 0]], [[1, 1, 1], [3, 3, 3], [2, 2, 2]]
+    )
     assert len(keys) == 2 and sorted(means[:, 0].tolist()) == [2.0, 2.0]

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdfval.capture.planner import _nearest_neighbour, make_plan, order_moves, read_plan, tour_time, write_plan
+from brdfval.capture.planner import (
+    _nearest_neighbour,
+    make_plan,
+    order_moves,
+    read_plan,
+    tour_time,
+    write_plan,
+)
 from brdfval.capture.rig import Rig
 from brdfval.data.formats.pattern import SamplingPattern
 from brdfval.data.grid import reciprocal_positions
@@ -30,9 +37,18 @@ def test_planned_order_is_a_permutation_and_faster():
 def test_two_opt_never_worsens_nearest_neighbour():
     rig = Rig.default()
     rng = np.random.default_rng(3)
-    pos = rig.quantise(rig.axis_positions(np.column_stack([
-        rng.integers(0, 6, 300) * 15.0, rng.integers(0, 48, 300) * 7.5,
-        rng.integers(0, 6, 300) * 15.0, rng.integers(0, 48, 300) * 7.5]))[0])
+    pos = rig.quantise(
+        rig.axis_positions(
+            np.column_stack(
+                [
+                    rng.integers(0, 6, 300) * 15.0,
+                    rng.integers(0, 48, 300) * 7.5,
+                    rng.integers(0, 6, 300) * 15.0,
+                    rng.integers(0, 48, 300) * 7.5,
+                ]
+            )
+        )[0]
+    )
     start = np.array([a.min_deg for a in rig.axes])
     nn = _nearest_neighbour(rig, pos, start)
     best = order_moves(rig, pos, start)

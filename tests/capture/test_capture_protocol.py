@@ -48,6 +48,7 @@ def test_zaber_bytes_for_every_command(material):
         axis.max_speed = 41943
         assert axis.max_speed == 41943
         assert axis.position == 192000
+
     def cmd(body: str) -> bytes:  # checksum by the independent formula above
         return f"/{body}:{_lrc(body)}\n".encode()
 
@@ -55,19 +56,32 @@ def test_zaber_bytes_for_every_command(material):
         return f"@{body}:{_lrc(body)}\r\n".encode()
 
     assert log == [
-        cmd("1 0 0 home"), rep("01 0 0 OK IDLE -- 0"),
-        cmd("1 0 1 get pos"), rep("01 0 1 OK IDLE -- 0 0 0 0"),
-        cmd("1 1 2 move abs 768000"), rep("01 1 2 OK BUSY -- 0"),
-        cmd("1 2 3 move abs 192000"), rep("01 2 3 OK BUSY -- 0"),
-        cmd("1 3 4 move abs 768000"), rep("01 3 4 OK BUSY -- 0"),
-        cmd("1 4 5 move abs 128000"), rep("01 4 5 OK BUSY -- 0"),
-        cmd("1 0 6 get pos"), rep("01 0 6 OK IDLE -- 768000 192000 768000 128000"),
-        cmd("2 1 7 lamp on"), rep("02 1 7 OK IDLE -- 0"),
-        cmd("2 1 8 set lamp.current 0.2500"), rep("02 1 8 OK IDLE -- 0"),
-        cmd("2 1 9 lamp off"), rep("02 1 9 OK IDLE -- 0"),
-        cmd("1 2 10 set maxspeed 41943"), rep("01 2 10 OK IDLE -- 0"),
-        cmd("1 2 11 get maxspeed"), rep("01 2 11 OK IDLE -- 41943"),
-        cmd("1 2 12 get pos"), rep("01 2 12 OK IDLE -- 192000"),
+        cmd("1 0 0 home"),
+        rep("01 0 0 OK IDLE -- 0"),
+        cmd("1 0 1 get pos"),
+        rep("01 0 1 OK IDLE -- 0 0 0 0"),
+        cmd("1 1 2 move abs 768000"),
+        rep("01 1 2 OK BUSY -- 0"),
+        cmd("1 2 3 move abs 192000"),
+        rep("01 2 3 OK BUSY -- 0"),
+        cmd("1 3 4 move abs 768000"),
+        rep("01 3 4 OK BUSY -- 0"),
+        cmd("1 4 5 move abs 128000"),
+        rep("01 4 5 OK BUSY -- 0"),
+        cmd("1 0 6 get pos"),
+        rep("01 0 6 OK IDLE -- 768000 192000 768000 128000"),
+        cmd("2 1 7 lamp on"),
+        rep("02 1 7 OK IDLE -- 0"),
+        cmd("2 1 8 set lamp.current 0.2500"),
+        rep("02 1 8 OK IDLE -- 0"),
+        cmd("2 1 9 lamp off"),
+        rep("02 1 9 OK IDLE -- 0"),
+        cmd("1 2 10 set maxspeed 41943"),
+        rep("01 2 10 OK IDLE -- 0"),
+        cmd("1 2 11 get maxspeed"),
+        rep("01 2 11 OK IDLE -- 41943"),
+        cmd("1 2 12 get pos"),
+        rep("01 2 12 OK IDLE -- 192000"),
     ]
     assert log[0] == b"/1 0 0 home:66\n" and log[5] == b"@01 1 2 OK BUSY -- 0:15\r\n"
 
@@ -86,16 +100,28 @@ def test_grbl_bytes_for_every_command(material):
         light.off()
     assert conn.banner == "Grbl 1.1h ['$' for help]"
     assert log == [
-        b"\x18", b"\r\n", b"Grbl 1.1h ['$' for help]\r\n", b"[MSG:'$H'|'$X' to unlock]\r\n",
-        b"$H\n", b"ok\r\n",
-        b"?", b"<Idle|MPos:-180.000,0.000,-180.000,0.000|FS:0,0>\r\n",
-        b"G90 G0 X0.0000 Y45.0000 Z0.0000 A30.0000\n", b"ok\r\n",
-        b"?", b"<Idle|MPos:0.000,45.000,0.000,30.000|FS:0,0>\r\n",
-        b"M3 S1000\n", b"ok\r\n",
-        b"M3 S250\n", b"ok\r\n",
-        b"M5\n", b"ok\r\n",
+        b"\x18",
+        b"\r\n",
+        b"Grbl 1.1h ['$' for help]\r\n",
+        b"[MSG:'$H'|'$X' to unlock]\r\n",
+        b"$H\n",
+        b"ok\r\n",
+        b"?",
+        b"<Idle|MPos:-180.000,0.000,-180.000,0.000|FS:0,0>\r\n",
+        b"G90 G0 X0.0000 Y45.0000 Z0.0000 A30.0000\n",
+        b"ok\r\n",
+        b"?",
+        b"<Idle|MPos:0.000,45.000,0.000,30.000|FS:0,0>\r\n",
+        b"M3 S1000\n",
+        b"ok\r\n",
+        b"M3 S250\n",
+        b"ok\r\n",
+        b"M5\n",
+        b"ok\r\n",
     ]
-    assert GrblStatus.parse("<Run|MPos:1.000,2.000,3.000,4.000|FS:0,0>") == GrblStatus("Run", (1.0, 2.0, 3.0, 4.0))
+    assert GrblStatus.parse("<Run|MPos:1.000,2.000,3.000,4.000|FS:0,0>") == GrblStatus(
+        "Run", (1.0, 2.0, 3.0, 4.0)
+    )
     assert GrblStatus.parse("<Idle|MPos:1.0,2.#,3,4>") is None
 
 

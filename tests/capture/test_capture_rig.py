@@ -15,9 +15,11 @@ from brdfval.errors import BRDFFormatError, BRDFValueError
 
 def _same_direction(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle-aware equality of (theta, phi) pairs (azimuth ignored at theta = 0)."""
+
     def vec(t, p):
         t, p = np.radians(t), np.radians(p)
         return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1)
+
     ok_i = np.abs(vec(a[:, 0], a[:, 1]) - vec(b[:, 0], b[:, 1])).max(axis=1) < 1e-9
     ok_v = np.abs(vec(a[:, 2], a[:, 3]) - vec(b[:, 2], b[:, 3])).max(axis=1) < 1e-9
     return ok_i & ok_v
@@ -44,7 +46,9 @@ def test_forbidden_zone_is_left_at_exactly_the_minimum_separation():
     assert sep[~nudged][0] == pytest.approx(15.0)
     # the simultaneous-move model: retro-reflection of every grid pair is measurable
     all_axes, all_nudged = rig.axis_positions(grid_directions(reciprocal_positions()))
-    assert (separation_deg(all_axes[:, 1], all_axes[:, 2], all_axes[:, 3]) >= rig.min_separation_deg - 1e-6).all()
+    assert (
+        separation_deg(all_axes[:, 1], all_axes[:, 2], all_axes[:, 3]) >= rig.min_separation_deg - 1e-6
+    ).all()
     assert 241 <= all_nudged.sum() < 1000
 
 
@@ -73,10 +77,15 @@ def test_trapezoidal_profile_times():
 def test_rig_file_overrides_defaults(tmp_path, suffix):
     path = tmp_path / f"rig{suffix}"
     if suffix == ".json":
-        path.write_text(json.dumps({"name": "bench", "accuracy_deg": 0.01,
-                                    "axes": [{"name": "platform", "max_speed": 40.0}]}))
+        path.write_text(
+            json.dumps(
+                {"name": "bench", "accuracy_deg": 0.01, "axes": [{"name": "platform", "max_speed": 40.0}]}
+            )
+        )
     else:
-        path.write_text('name = "bench"\naccuracy_deg = 0.01\n[[axes]]\nname = "platform"\nmax_speed = 40.0\n')
+        path.write_text(
+            'name = "bench"\naccuracy_deg = 0.01\n[[axes]]\nname = "platform"\nmax_speed = 40.0\n'
+        )
     rig = Rig.from_file(path)
     assert rig.name == "bench" and rig.accuracy_deg == 0.01
     assert rig.axes[0].max_speed == 40.0 and rig.axes[1] == Rig.default().axes[1]
