@@ -198,7 +198,7 @@ def test_traverse_updates_rendering(mi, aniso_table):
 
 
 def test_scalar_variant_smoke(random_table, tmp_path):
-    """scalar_rgb: the plugin loads, evaluates like the JIT variant, and samples."""
+    """scalar_rgb: the plugin loads, evaluates like the JIT variant, samples and renders."""
     path = tmp_path / "t.bin"
     write_brdf(random_table, path)
     code = (
@@ -213,6 +213,14 @@ def test_scalar_variant_smoke(random_table, tmp_path):
         "bs, w = b.sample(mi.BSDFContext(), si, 0.7, mi.Point2f(0.3, 0.6))\n"
         "v2, p2 = b.eval_pdf(mi.BSDFContext(), si, bs.wo)\n"
         "assert abs(p2 - bs.pdf) < 1e-5 * bs.pdf and bs.pdf > 0\n"
+        "scene = mi.load_dict({'type': 'scene', 'integrator': {'type': 'path', 'max_depth': 2},\n"
+        "    'sensor': {'type': 'perspective', 'film': {'type': 'hdrfilm', 'width': 4, 'height': 4},\n"
+        "               'sampler': {'type': 'independent', 'sample_count': 1},\n"
+        "               'to_world': mi.ScalarTransform4f().look_at([0, 0, 3], [0, 0, 0], [0, 1, 0])},\n"
+        f"    'sphere': {{'type': 'sphere', 'bsdf': {{'type': 'utia', 'filename': {str(path)!r}}}}},\n"
+        "    'env': {'type': 'constant'}})\n"
+        "image = np.array(mi.render(scene))\n"
+        "assert np.isfinite(image).all() and image[1:3, 1:3].mean() > 0\n"
         "print(v[0], v[1], v[2])\n"
     )
     env = dict(os.environ, BRDFVAL_VARIANT="scalar_rgb")
@@ -253,3 +261,44 @@ def test_several_bsdfs_in_one_scene(mi, aniso_table, iso_table):
     hidden = {"type": "sphere", "center": [0, 0, 40], "radius": 0.5, "bsdf": bm.utia_dict(iso_table)}
     np.testing.assert_allclose(render({"left": left, "hidden": hidden}), render({"left": left}),
                                rtol=0.02, atol=0.02)
+
+
+def test_gradients_of_scale_and_values(mi, aniso_table):
+    """``scale`` and ``values`` are differentiable (prb): AD matches a finite difference."""
+    import brdfval_mitsuba as bm
+    import drjit as dr
+
+    scene = mi.load_dict({
+        "type": "scene", "integrator": {"type": "prb", "max_depth": 2},
+        "sensor": {"type": "perspective", "fov": 30,
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 4], target=[0, 0, 0],
+                                                              up=[0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 16, "height": 16},
+                   "sampler": {"type": "independent", "sample_count": 4}},
+        "sphere": {"type": "sphere", "bsdf": bm.utia_dict(aniso_table)},
+        "env": {"type": "constant"},
+    })
+    params = mi.traverse(scene)
+
+    def loss() -> float:
+        return float(np.array(mi.render(scene, params, seed=1), dtype=np.float64).mean())
+
+    base = loss()
+    params["sphere.bsdf.scale"] = 1.1
+    params.update()
+    finite_difference = (loss() - base) / 0.1
+    params["sphere.bsdf.scale"] = 1.0
+    params.update()
+    for key in ("sphere.bsdf.scale", "sphere.bsdf.values"):
+        dr.enable_grad(params[key])
+        params.update()
+        value = dr.mean(mi.render(scene, params, seed=1), axis=None)
+        dr.backward(value)
+        grad = np.array(dr.grad(params[key])).ravel()
+        dr.disable_grad(params[key])
+        params.update()
+        if key.endswith("scale"):
+            assert grad[0] == pytest.approx(finite_difference, rel=0.02)
+        else:  # loss is linear in the values: sum(grad * values) = loss
+            values = np.array(params[key]).ravel()
+            assert float(grad @ values) == pytest.approx(finite_difference, rel=0.02)
