@@ -460,10 +460,18 @@ def _calibrate(params: dict, rotation: float, target: float, low: float) -> dict
     return params
 
 
-#: Largest median luminance of a material's diagonal subspaces: brighter materials (strong
+#: Largest median luminance of a material (`_coarse_median`): brighter materials (strong
 #: thread lobes on a bright base) are scaled down as a whole, keeping the UTIA-like relative scale
 #: (values are uncalibrated; a common factor changes neither shape nor anisotropy).
 _MAX_MEDIAN = 0.35
+
+
+def _coarse_median(params: dict, rotation: float) -> float:
+    """Median luminance over the whole grid with every 4th azimuth (5,184 nodes)."""
+    theta = np.radians(np.arange(6) * 15.0)
+    phi = np.radians(np.arange(0, 48, 4) * 7.5)
+    grids = np.meshgrid(theta, phi, theta, phi, indexing="ij")
+    return float(np.median(evaluate(params, *grids, rotation_deg=rotation) @ LUMINANCE_WEIGHTS))
 
 
 def _scaled(params: dict, factor: float) -> dict:
@@ -509,8 +517,7 @@ def _spec(index: int, seed: int) -> MaterialSpec:
         low, high = ANISOTROPY_TARGETS[anisotropy]
         target = _TEMPLATE_TARGET if template else rng.uniform(low, high)
         params = _calibrate(params, rotation, target, low)
-        lum = _subspace_luminance(params, rotation)
-        params = _scaled(params, _MAX_MEDIAN / max(float(np.median(lum)), 1e-12))
+        params = _scaled(params, _MAX_MEDIAN / max(_coarse_median(params, rotation), 1e-12))
         measured = _r(subspace_anisotropy(_subspace_luminance(params, rotation)))
     return MaterialSpec(
         anisotropy_index=measured, index=index, name=name, category=category, anisotropy=anisotropy,

@@ -15,9 +15,9 @@ from brdfval.data.database import (
     build_database,
     default_database_path,
     load_database,
+    store,
     synthesize_material,
 )
-from brdfval.data.database import store
 from brdfval.data.formats.utia_bin import BIN_SIZE
 from brdfval.errors import BRDFFormatError, BRDFValueError
 
@@ -101,8 +101,9 @@ def test_other_seed_version_or_foreign_folder_is_refused(built, tmp_path):
         build_database(built, noise=0.01, names=NAMES, progress=False)
     old = tmp_path / "old"
     old.mkdir()
-    (old / store.MANIFEST_FILE).write_text(json.dumps(
-        {"format": store.DATABASE_FORMAT, "generator_version": GENERATOR_VERSION - 1, "seed": 0, "noise": 0.0}))
+    manifest = {"format": store.DATABASE_FORMAT, "generator_version": GENERATOR_VERSION - 1, "seed": 0,
+                "noise": 0.0}
+    (old / store.MANIFEST_FILE).write_text(json.dumps(manifest))
     with pytest.raises(BRDFFormatError, match=f"generator_version {GENERATOR_VERSION - 1}"):
         build_database(old, names=NAMES[:1], progress=False)
     foreign = tmp_path / "foreign"
