@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import itertools
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
+
+if TYPE_CHECKING:  # brdfval.data.table imports colour-science (seconds): kept out of the plugin import
+    from brdfval.data.table import BRDFTable
 
 __all__ = ["register_table", "unregister_table", "get_table", "utia_dict"]
 
@@ -25,6 +27,8 @@ _counter = itertools.count()
 
 
 def _as_table(table: BRDFTable | np.ndarray) -> BRDFTable:
+    from brdfval.data.table import BRDFTable
+
     return table if isinstance(table, BRDFTable) else BRDFTable(np.asarray(table))
 
 
