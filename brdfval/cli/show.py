@@ -155,7 +155,8 @@ def write_mosaic_sheet(tables: list[BRDFTable], out: str | Path, columns: int = 
         raise BRDFValueError("no materials to draw")
     columns = max(1, min(columns, len(tables)))
     rows = -(-len(tables) // columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 3.55 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 3.7 * rows + 0.3), squeeze=False,
+                             layout="constrained")
     for ax in axes.ravel():
         ax.axis("off")
     for ax, table in zip(axes.ravel(), tables, strict=False):
@@ -172,7 +173,6 @@ def write_mosaic_sheet(tables: list[BRDFTable], out: str | Path, columns: int = 
         ax.set_title(label, fontsize=8)
     fig.suptitle("288x288 mosaics (rows: theta_i, phi_i; columns: theta_v, phi_v), log tone mapped",
                  fontsize=9)
-    fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
     plt.close(fig)

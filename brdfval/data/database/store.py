@@ -252,8 +252,19 @@ def build_database(
         finally:
             if bar is not None:
                 bar.close()
+    if not todo and _index_is_current(folder, all_names):
+        return folder
     _write_index(folder, all_names, seed, noise, entries)
     return folder
+
+
+def _index_is_current(folder: Path, all_names: list[str]) -> bool:
+    """Whether ``index.json`` lists exactly the whole ``.bin`` files present (nothing to rewrite)."""
+    try:
+        listed = [m["name"] for m in _read_json(folder / INDEX_FILE)["materials"]]
+    except (BRDFFormatError, KeyError, TypeError):
+        return False
+    return listed == [n for n in all_names if _complete_bin(folder / f"{n}.bin")]
 
 
 def _bar(tqdm, total: int, folder: Path, progress: bool):
