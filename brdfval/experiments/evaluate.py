@@ -128,6 +128,8 @@ class RunStats:
     failed: int = 0
     skipped: int = 0
     wall_seconds: float = 0.0
+    shared_seconds: float = 0.0
+    task_seconds: float = 0.0
     executed_keys: list[str] = field(default_factory=list)
 
 
@@ -234,6 +236,7 @@ def _run_task(payload: dict[str, Any]) -> dict[str, Any]:
     from brdfval.experiments.metrics import psnr
 
     record = {k: payload[k] for k in ("key", "method", "count", "material", "category")}
+    t_task = time.perf_counter()
     try:
         pattern, recon, seconds = _select_and_score(payload)
         db = _database(payload["db"])
@@ -244,6 +247,7 @@ def _run_task(payload: dict[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # recorded, the run goes on
         record.update(psnr=float("nan"), seconds=float("nan"), status="failed",
                       error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    record["wall_seconds"] = time.perf_counter() - t_task
     write_text_atomic(payload["record_path"], json.dumps(record, indent=1, default=str) + "\n")
     return record
 
@@ -362,6 +366,7 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
             p = str(cache / "global" / tag / f"{c}.json")
             shared.append({"kind": "global", "key": f"global/{c}", "db": db_path, "count": c, "path": p})
             fixed_paths["global", c] = p
+    shared.sort(key=lambda s: {"global": 0, "uniform": 1}.get(s["kind"], 2))  # longest first
     tasks: list[dict] = []
     for method in methods:
         params = config.method_params(method)
@@ -433,6 +438,7 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
                 shared_failed[rec["key"]] = rec["error"]
             bar.update(1)
         bar.close()
+        stats.shared_seconds = time.perf_counter() - t_start
         todo = []
         for t in tasks:
             shared_key = {"adaptive": f"adaptive/{t['count']}/{t['material']}", "uniform": "uniform",
@@ -456,6 +462,7 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
             stats.failed += rec["status"] != "ok"
             bar.update(1)
         bar.close()
+        stats.task_seconds = time.perf_counter() - t_start - stats.shared_seconds
     finally:
         executor.close()
     records = {}
@@ -520,7 +527,9 @@ def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info:
         "shared_failures": shared_failed,
         "parameters": info["parameters"],
         "run": {"executed": stats.executed, "cached": stats.cached, "failed": stats.failed,
-                "wall_seconds": round(stats.wall_seconds, 3)},
+                "wall_seconds": round(stats.wall_seconds, 3),
+                "shared_seconds": round(stats.shared_seconds, 3),
+                "task_seconds": round(stats.task_seconds, 3)},
         "provenance": _provenance(Path(info["db_path"]), info["n_db"], info["digest"]),
     }
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=1, default=str) + "\n")

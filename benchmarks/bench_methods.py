@@ -1,0 +1,66 @@
+"""Selection time of the database-driven sampling methods at 1438 samples (Filip & Vavra 2014, Section 8).
+
+Paper (one core of an Intel Xeon E5-2643): proposed1 2 s, proposed2 about 2 min, slices 8 s,
+lin.comb. pattern search about one day (33 iterations). Targets here: proposed1 < 50 ms,
+proposed2 < 5 s, slices < 1 s, lin.comb. search < 10 min.
+
+Run: ``.venv/bin/python benchmarks/bench_methods.py [--db DIR] [--count 1438] [--query NAME]``.
+The built-in 150-material database is used (built when missing). proposed1 is timed after its
+chosen template's adaptive pattern is in the cache (the paper's patterns are precomputed as well);
+the library construction (aligning the database, once per session) is timed separately.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+__all__ = ["main"]
+
+PAPER = {"proposed1": "2 s", "proposed2": "~2 min", "slices": "8 s", "lincomb": "~1 day"}
+TARGET = {"proposed1": 0.05, "proposed2": 5.0, "slices": 1.0, "lincomb": 600.0}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--db", default=None)
+    parser.add_argument("--count", type=int, default=1438)
+    parser.add_argument("--query", default="m072_fabric107")
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+
+    from brdfval.data.database.store import load_database
+    from brdfval.sampling.lincomb import lincomb_positions
+    from brdfval.sampling.measurement import TableMeasurer
+    from brdfval.sampling.pattern_store import AdaptivePatternStore, database_digest, default_store_root
+    from brdfval.sampling.template_methods import select
+    from brdfval.sampling.templates import TemplateLibrary
+
+    db = load_database(args.db)
+    t0 = time.perf_counter()
+    store = AdaptivePatternStore(default_store_root(db.path), None, database_digest(db.path)[:12])
+    library = TemplateLibrary.from_database(db, pattern_source=store.source(db))
+    t_lib = time.perf_counter() - t0
+    query = db[args.query]
+    print(f"database: {len(db)} materials at {db.path}; template library built in {t_lib:.2f} s")
+    select("proposed1", TableMeasurer(query), library, args.count, exclude=query.name)  # warm the cache
+    rows = []
+    for method in ("proposed1", "proposed2", "slices"):
+        times = []
+        for _ in range(args.repeat if method != "proposed2" else 1):
+            t0 = time.perf_counter()
+            select(method, TableMeasurer(query), library, args.count, exclude=query.name)
+            times.append(time.perf_counter() - t0)
+        rows.append((method, min(times)))
+    t0 = time.perf_counter()
+    lincomb_positions(library, args.count, exclude=query.name)
+    rows.append(("lincomb", time.perf_counter() - t0))
+    print(f"selection time at {args.count} samples, query {args.query} (shared 2-core machine):")
+    print(f"{'method':<10} {'seconds':>10} {'target':>8} {'paper':>8}")
+    for method, secs in rows:
+        ok = "ok" if secs < TARGET[method] else "MISSED"
+        print(f"{method:<10} {secs:>10.4f} {TARGET[method]:>8g} {PAPER[method]:>8}  {ok}")
+
+
+if __name__ == "__main__":
+    main()
