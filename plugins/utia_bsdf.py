@@ -319,7 +319,7 @@ def _define(mi: Any, dr: Any) -> type:
                 self._fetch(self.m_density, base + N_PHI + pnext, active),
             )
 
-        def _pdf_local(self, wi: Any, wo: Any, value: Any, active: Any):
+        def _pdf_local(self, wi: Any, wo: Any, value: Any, active: Any, mixture: Any = None):
             """Density of the sampling mixture, restricted to where the BRDF is non-zero.
 
             Directions where the lookup is 0 (clamped extrapolation, zero table entries) get
@@ -332,7 +332,7 @@ def _define(mi: Any, dr: Any) -> type:
             cos_v = dr.maximum(wo.z, 0.0)
             pdf = c * cos_v * dr.inv_pi
             if c < 1.0:
-                nodes, weights, mass = self._incident_mixture(wi, active)
+                nodes, weights, mass = mixture if mixture is not None else self._incident_mixture(wi, active)
                 tcell, pcell, pnext, x, y = self._cell_coordinates(wo)
                 g = mi.Float(0.0)
                 for node, w in zip(nodes, weights, strict=True):
@@ -342,11 +342,11 @@ def _define(mi: Any, dr: Any) -> type:
                 pdf += (1.0 - c) * cos_v * g / dr.maximum(norm, 1e-30)
             return dr.select(active, pdf, 0.0)
 
-        def _sample_table(self, wi: Any, sample1: Any, sample2: Any, active: Any):
+        def _sample_table(self, mixture: Any, sample1: Any, sample2: Any, active: Any):
             """A direction from the table part: node by mixture probability, cell by CDF search,
             then a bilinear warp inside the cell."""
             c = self.m_defensive
-            nodes, _, mass = self._incident_mixture(wi, active)
+            nodes, _, mass = mixture
             c0 = mass[0]
             c1 = c0 + mass[1]
             c2 = c1 + mass[2]
@@ -412,12 +412,14 @@ def _define(mi: Any, dr: Any) -> type:
             wi, _, flip = self._frame(si, None)
             active = mi.Bool(active) & (wi.z > 0)
             wo = mi.warp.square_to_cosine_hemisphere(sample2)
+            mixture = None
             if self.m_defensive < 1.0:
+                mixture = self._incident_mixture(wi, active)
                 wo = dr.select(sample1 < self.m_defensive, wo,
-                               self._sample_table(wi, sample1, sample2, active))
+                               self._sample_table(mixture, sample1, sample2, active))
             active &= wo.z > 0
             value = self._lookup(wi, wo, active) * wo.z
-            pdf = self._pdf_local(wi, wo, value, active)
+            pdf = self._pdf_local(wi, wo, value, active, mixture)
             active &= pdf > 0
             weight = dr.select(active, value / dr.maximum(pdf, 1e-30), 0.0)
             wo.z = dr.select(flip, -wo.z, wo.z)
