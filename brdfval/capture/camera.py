@@ -6,7 +6,7 @@ over the ROI and the fraction of saturated pixels (Section 3: the representative
 rectified specimen image is cropped and spatially averaged). Two simulated cameras ship with
 the project: `SimulatedCamera` (in the simulator's process) and `RemoteSimCamera` (talking to
 the simulator's camera pty with a small line protocol: ``EXP <seconds>`` -> ``OK``, ``SNAP`` ->
-``IMG <h> <w> <base64 float32 RGB>``).
+``IMG <h> <w> <base64 float64 RGB>``).
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def roi_stats(image: NDArray, roi: ROI, full_scale: float) -> tuple[NDArray, NDA
 
 
 def encode_image(image: NDArray) -> str:
-    img = np.ascontiguousarray(image, dtype="<f4")
+    img = np.ascontiguousarray(image, dtype="<f8")
     return f"IMG {img.shape[0]} {img.shape[1]} " + base64.b64encode(img.tobytes()).decode("ascii")
 
 
@@ -65,7 +65,7 @@ def decode_image(line: str) -> NDArray:
     if len(parts) != 4 or parts[0] != "IMG":
         raise ValueError(f"not an image line: {line[:40]!r}")
     h, w = int(parts[1]), int(parts[2])
-    return np.frombuffer(base64.b64decode(parts[3]), dtype="<f4").reshape(h, w, 3).astype(np.float64)
+    return np.frombuffer(base64.b64decode(parts[3]), dtype="<f8").reshape(h, w, 3).copy()
 
 
 class SimulatedCamera:

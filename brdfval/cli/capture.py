@@ -121,8 +121,9 @@ def _connect(args: argparse.Namespace, rig):
 
 def _report(result) -> None:
     s = result.summary
+    table = f"table {result.run_dir / 'table.bin'}" if result.table is not None else "no table"
     print(
-        f"{result.run_dir}: {s['samples']} samples, table {result.run_dir / 'table.bin'} ({s['units']}); "
+        f"{result.run_dir}: {s['samples']} samples, {table} ({s['units']}); "
         f"instrument time {s['instrument_time_s'] / 3600:.2f} h, wall {s['wall_s']:.1f} s, "
         f"{s['segments']} segment(s), {len(s['recoveries'])} recoveries"
     )
@@ -142,6 +143,7 @@ def _run(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             white_reflectance=args.white_reflectance,
             plan_path=args.plan,
+            assemble=not args.no_table,
         )
     finally:
         inst.close()
@@ -254,6 +256,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--plan", required=True, help="plan file from `capture plan`")
     r.add_argument("--out", required=True, help="run folder (journal, table.bin, summary.json)")
     r.add_argument("--white-reflectance", type=float, default=0.99, help="reflectance of the white standard")
+    r.add_argument(
+        "--no-table",
+        action="store_true",
+        help="keep the journal and samples.npz only; skip building the full table",
+    )
     r.set_defaults(func=_run)
 
     s = add_command(

@@ -1,0 +1,178 @@
+"""Measurement runs against the simulator over ptys: full captures reproduce the material within
+the noise, sparse captures reconstruct like the offline reconstruction, live methods drive the
+run sample by sample and resume by replay."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from brdfval.capture.assemble import table_from_bonn
+from brdfval.capture.instrument import InstrumentDisconnected
+from brdfval.capture.planner import make_plan
+from brdfval.capture.rig import Rig
+from brdfval.capture.run import connect, resume_capture, run_capture
+from brdfval.capture.simulator import Faults, GonioSimulator, builtin_material
+from brdfval.data.formats import read_brdf
+from brdfval.data.formats.pattern import SamplingPattern
+from brdfval.data.grid import reciprocal_positions
+from brdfval.data.lookup import evaluate
+from brdfval.experiments.metrics import psnr
+from brdfval.reconstruction import reconstruct
+
+RIG = Rig.default()
+
+
+@pytest.fixture(scope="module")
+def fabric():
+    return builtin_material("m010_fabric03")  # a built-in database material
+
+
+def _truth_at(material, directions_deg):
+    return evaluate(material, *np.radians(np.asarray(directions_deg)).T)
+
+
+def _random_plan(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return make_plan(
+        RIG, SamplingPattern(reciprocal_positions()[rng.choice(29161, n, replace=False)], method="uniform")
+    )
+
+
+def _actual(run_dir):
+    recs = [json.loads(x) for x in (run_dir / "journal.jsonl").read_text().splitlines()]
+    samples = sorted((r for r in recs if r["type"] == "sample"), key=lambda r: r["seq"])
+    return np.array([r["actual"] for r in samples])
+
+
+@pytest.mark.parametrize("drift", [0.0, 0.3])
+def test_noise_free_capture_is_exact_and_drift_corrected(fabric, tmp_path, drift):
+    plan = _random_plan(80, seed=4)
+    with GonioSimulator(fabric, RIG, read_noise=0.0, full_well=1e30, drift_per_hour=drift) as sim:
+        result = run_capture(plan, connect(sim.url, RIG), tmp_path / "run", assemble=False, durable=False)
+        clock = sim.clock.now
+    truth = _truth_at(fabric, _actual(tmp_path / "run"))
+    rel = result.values / truth - 1
+    if drift == 0:
+        assert np.abs(rel).max() < 1e-9  # dark, HDR, white, cosines: the chain is exact
+    else:
+        # an exaggerated 30 %/h drift would bias by up to drift * hours; the white references take it out
+        hours = clock / 3600
+        assert drift * hours > 0.03
+        assert np.abs(rel).max() < 0.05 * drift * hours
+    # units: per steradian relative to the white standard, the material's own scale
+    assert result.summary["units"].startswith("1/sr")
+
+
+def test_full_81x81_capture_reproduces_the_material_within_the_noise(fabric, tmp_path):
+    # exposure-only brackets (one light level) keep the 6,561 captures to two exchanges each
+    brackets = ((1.0, 0.256), (1.0, 0.064), (1.0, 0.016), (1.0, 0.004), (1.0, 0.001))
+    plan = make_plan(RIG, kind="bonn", brackets=brackets, optimise=False)  # ordering: test_capture_planner
+    assert plan.count == 6561
+    with GonioSimulator(fabric, RIG, dialect="grbl", drift_per_hour=0.01, seed=2) as sim:
+        result = run_capture(plan, connect(sim.url, RIG, dialect="grbl"), tmp_path / "run", durable=False)
+        clock = sim.clock.now
+    s = result.summary
+    assert s["samples"] == 6561 and s["saturated_samples"] == 0 and s["nudged_samples"] == 81
+    # a nine-hour-class measurement ran on the virtual clock; its true duration is reported
+    assert 3 * 3600 < clock < 24 * 3600
+    assert s["instrument_time_s"] == pytest.approx(clock, rel=0.1)
+    assert s["planned_s"] == pytest.approx(clock, rel=0.1)
+    # per sample: unbiased, noise of a few 0.1 %
+    rel = result.values / _truth_at(fabric, _actual(tmp_path / "run")) - 1
+    assert abs(rel.mean()) < 5e-4 and np.sqrt((rel**2).mean()) < 5e-3
+    # the table equals the noise-free resampling of the same 6,561 directions within the noise ...
+    ideal = table_from_bonn(result.directions, _truth_at(fabric, result.directions))
+    assert psnr(ideal, result.table) > 55.0
+    # ... so the capture is as close to the material as its 81 x 81 sampling allows
+    assert psnr(fabric, result.table) == pytest.approx(psnr(fabric, ideal), abs=0.1)
+    assert np.array_equal(read_brdf(tmp_path / "run" / "table.bin").values, result.table.values)
+
+
+@pytest.mark.slow
+def test_full_grid_capture_reproduces_the_table_within_the_noise(fabric, tmp_path):
+    plan = make_plan(RIG, kind="full")
+    with GonioSimulator(fabric, RIG, drift_per_hour=0.01) as sim:
+        result = run_capture(plan, connect(sim.url, RIG), tmp_path / "run", durable=False)
+    assert result.summary["samples"] == 29161
+    reference = fabric.reciprocal()
+    assert psnr(reference, result.table) > 50.0
+    rel = result.values / _truth_at(fabric, _actual(tmp_path / "run")) - 1
+    assert abs(rel.mean()) < 5e-4 and np.sqrt((rel**2).mean()) < 5e-3
+
+
+def _sparse_case(fabric, tmp_path, pattern):
+    plan = make_plan(RIG, pattern)
+    with GonioSimulator(fabric, RIG, seed=9) as sim:
+        result = run_capture(plan, connect(sim.url, RIG), tmp_path / "run", durable=False)
+    offline = reconstruct(pattern.positions, fabric.at(pattern.positions))
+    return psnr(fabric, result.table), psnr(fabric, offline), result
+
+
+@pytest.mark.parametrize("count", [466, pytest.param(1438, marks=pytest.mark.slow)])
+def test_uniform_capture_reconstructs_within_1db_of_offline(fabric, tmp_path, count):
+    from brdfval.sampling.uniform import uniform_pattern
+
+    pattern = uniform_pattern(count)
+    captured, offline, result = _sparse_case(fabric, tmp_path, pattern)
+    assert result.summary["samples"] == count
+    assert abs(captured - offline) < 1.0, (captured, offline)
+
+
+@pytest.mark.slow
+def test_adaptive_1438_capture_reconstructs_within_1db_of_offline(fabric, tmp_path):
+    # stands in for proposed1 (its template library needs every material's adaptive pattern)
+    from brdfval.sampling.adaptive import adaptive_pattern
+
+    captured, offline, _ = _sparse_case(fabric, tmp_path, adaptive_pattern(fabric, 1438))
+    assert abs(captured - offline) < 1.0, (captured, offline)
+
+
+def test_live_method_drives_the_run_and_resumes_by_replay(fabric, tmp_path):
+    from brdfval.sampling.measurement import StepSource
+    from brdfval.sampling.slices import slices_steps
+
+    count = 120
+    plan = _random_plan(1)  # the plan supplies rig and brackets; the method supplies the samples
+    with GonioSimulator(fabric, RIG, seed=1, drift_per_hour=0.0) as sim:
+        source = StepSource(slices_steps(count))
+        whole = run_capture(plan, connect(sim.url, RIG), tmp_path / "whole", source=source, durable=False)
+    assert whole.summary["samples"] == count
+    assert source.result is not None and source.result.pattern.count == count
+    chosen = {tuple(p) for p in source.result.pattern.positions}
+    from brdfval.data.grid import canonical_positions
+
+    measured = {
+        tuple(p)
+        for p in canonical_positions(
+            np.array(
+                [
+                    json.loads(x)["grid"]
+                    for x in (tmp_path / "whole" / "journal.jsonl").read_text().splitlines()
+                    if '"type":"sample"' in x
+                ]
+            )
+        )
+    }
+    assert measured == chosen
+    # interrupted by a disconnect, resumed on a fresh instrument with a fresh method: same run
+    with GonioSimulator(
+        fabric, RIG, seed=1, drift_per_hour=0.0, faults=Faults(at={"disconnect": {400}})
+    ) as sim:
+        with pytest.raises(InstrumentDisconnected):
+            run_capture(
+                plan,
+                connect(sim.url, RIG, timeout=0.05),
+                tmp_path / "cut",
+                source=StepSource(slices_steps(count)),
+            )
+    with GonioSimulator(fabric, RIG, seed=1, drift_per_hour=0.0) as sim:
+        resumed = resume_capture(
+            tmp_path / "cut", connect(sim.url, RIG), source=StepSource(slices_steps(count))
+        )
+    assert resumed.summary["segments"] == 2 and resumed.summary["samples"] == count
+    a, b = np.lexsort(whole.directions.T), np.lexsort(resumed.directions.T)
+    assert np.array_equal(whole.directions[a], resumed.directions[b])
+    assert np.allclose(whole.values[a], resumed.values[b], rtol=1e-12)
