@@ -162,12 +162,14 @@ class GrblConnection:
                 if reply.startswith("error:") and reply[6:].isdigit():
                     code = int(reply[6:])
                     raise CommandRejected(
-                        f"GRBL rejected {line!r}: error:{code} ({GRBL_ERRORS.get(code, 'see the GRBL 1.1 codes')})"
+                        f"GRBL rejected {line!r}: error:{code} "
+                        f"({GRBL_ERRORS.get(code, 'see the GRBL 1.1 codes')})"
                     )
                 if reply.startswith("ALARM:") and reply[6:].isdigit():
                     code = int(reply[6:])
                     raise ControllerAlarm(
-                        f"GRBL alarm after {line!r}: ALARM:{code} ({GRBL_ALARMS.get(code, 'see the GRBL 1.1 codes')})"
+                        f"GRBL alarm after {line!r}: ALARM:{code} "
+                        f"({GRBL_ALARMS.get(code, 'see the GRBL 1.1 codes')})"
                     )
                 if reply.startswith(("[", "<", "Grbl ")):
                     messages.append(reply)

@@ -98,8 +98,9 @@ def _plan(args: argparse.Namespace) -> int:
     e = plan.estimate
     print(
         f"{args.out}: {plan.count} samples ({plan.kind}, {plan.method}), {e['nudged']} nudged out of the "
-        f"forbidden zone\n  estimated duration {e['planned_s'] / 3600:.2f} h planned vs {e['naive_s'] / 3600:.2f} h "
-        f"in the pattern's order (moves {e['planned_moves_s'] / 3600:.2f} h vs {e['naive_moves_s'] / 3600:.2f} h, "
+        f"forbidden zone\n  estimated duration {e['planned_s'] / 3600:.2f} h planned vs "
+        f"{e['naive_s'] / 3600:.2f} h in the pattern's order (moves {e['planned_moves_s'] / 3600:.2f} h vs "
+        f"{e['naive_moves_s'] / 3600:.2f} h, "
         f"captures {plan.count * plan.capture_s / 3600:.2f} h)"
     )
     return 0

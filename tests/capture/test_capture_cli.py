@@ -1,0 +1,135 @@
+"""The capture command line: gonio-sim on a pty, capture plan / run / resume."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfval.capture.planner import read_plan
+from brdfval.capture.rig import Rig
+from brdfval.capture.simulator import GonioSimulator, builtin_material
+from brdfval.capture.zaber import ZaberConnection, ZaberMotion
+from brdfval.cli import build_parser, main
+from brdfval.data.formats.pattern import SamplingPattern, write_pattern
+from brdfval.data.grid import reciprocal_positions
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_help_has_examples(capsys):
+    parser = build_parser()
+    for argv in (
+        ["gonio-sim", "--help"],
+        ["capture", "plan", "--help"],
+        ["capture", "run", "--help"],
+        ["capture", "resume", "--help"],
+    ):
+        with pytest.raises(SystemExit):
+            parser.parse_args(argv)
+        assert "example:" in capsys.readouterr().out
+
+
+def test_gonio_sim_serves_a_real_pty(tmp_path):
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "brdfval",
+            "gonio-sim",
+            "--json",
+            "--material",
+            "sim_anisotropic",
+            "--faults",
+            "drop=0.0",
+        ],
+        cwd=ROOT,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        info = json.loads(proc.stdout.readline())
+        assert info["port"].startswith("/dev/") and info["url"].startswith("sim://")
+        rig = Rig.default()
+        motion = ZaberMotion(ZaberConnection(info["port"], timeout=2.0), rig)
+        motion.home()
+        got = motion.move_to(rig.quantise(np.array([10.0, 30.0, 20.0, 45.0])))
+        assert np.allclose(got, [10, 30, 20, 45], atol=rig.accuracy_deg)
+        motion.close()
+        out, err = proc.communicate("", timeout=30)  # end of input stops it
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "virtual clock" in out
+
+
+def test_plan_run_resume_commands(tmp_path, capsys):
+    rng = np.random.default_rng(2)
+    pattern = SamplingPattern(reciprocal_positions()[rng.choice(29161, 25, replace=False)], method="uniform")
+    write_pattern(pattern, tmp_path / "pattern.json")
+    assert (
+        main(
+            [
+                "capture",
+                "plan",
+                "--pattern",
+                str(tmp_path / "pattern.json"),
+                "--out",
+                str(tmp_path / "plan.json"),
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "25 samples" in out and "planned vs" in out
+    plan = read_plan(tmp_path / "plan.json")
+    assert plan.estimate["planned_s"] < plan.estimate["naive_s"]
+    with GonioSimulator(builtin_material("sim_anisotropic"), plan.rig, dialect="grbl") as sim:
+        assert (
+            main(
+                [
+                    "capture",
+                    "run",
+                    "--port",
+                    sim.url,
+                    "--dialect",
+                    "grbl",
+                    "--plan",
+                    str(tmp_path / "plan.json"),
+                    "--out",
+                    str(tmp_path / "run"),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
+        assert "25 samples" in capsys.readouterr().out
+        assert main(["capture", "resume", str(tmp_path / "run"), "--quiet"]) == 0  # finished: recomputed only
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["samples"] == 25 and (tmp_path / "run" / "table.bin").exists()
+    # errors name the problem and the way on
+    assert main(["capture", "resume", str(tmp_path / "nothing"), "--port", "sim://none"]) == 1
+    assert "run.json" in capsys.readouterr().err
+    assert (
+        main(
+            [
+                "capture",
+                "run",
+                "--port",
+                "/dev/nonexistent-tty",
+                "--plan",
+                str(tmp_path / "plan.json"),
+                "--out",
+                str(tmp_path / "run2"),
+            ]
+        )
+        == 1
+    )
+    assert "cannot open serial port" in capsys.readouterr().err
