@@ -88,9 +88,10 @@ def alignment_slice_positions() -> NDArray:
     vector is the normal, so microfacet and fibre lobes are the same for every azimuth and the
     line carries no rotation information. A parallel slice crosses every anisotropic
     (anti-diagonal) highlight band and the flanks of the anisotropic specular lobe; on the
-    built-in database (strongly anisotropic materials, three seeds, with noise) offsets of 6 to 12
-    steps recovered the rotation best, 8 steps (60 degrees) the most reliably (measured in
-    ``benchmarks/RESULTS.md``, "Preprocessing: alignment").
+    built-in database (the 37 strongly anisotropic materials, three seeds, 5 % noise) offsets of
+    8 to 16 steps recovered every rotation to within one step and smaller offsets did worse; 8
+    steps (60 degrees) is the one nearest the specular lobe (measured in ``benchmarks/RESULTS.md``,
+    "Preprocessing: alignment").
     Off the specular line the 48 positions are also 48 distinct reciprocal samples (on it, ``k``
     and ``k + 24`` would be the same sample).
 
