@@ -199,7 +199,7 @@ class MaterialSpec:
     seed
         The database seed that drew the parameters and rotation.
     anisotropy_index
-        `brdfval.data.database.synth.anisotropy_index` of the noise-free table: 0 for isotropic
+        `brdfval.data.database.anisotropy.anisotropy_index` of the noise-free table: 0 for isotropic
         materials, about 0.03..0.15 for weak and 0.25..0.8 for strong anisotropy (the thread
         lobes are scaled to a drawn target).
     """
