@@ -54,6 +54,17 @@ def _entries(db: str | None, seed: int) -> tuple[list[dict], str]:
 
 
 def _list(args: argparse.Namespace) -> int:
+    try:
+        return _print_list(args)
+    except BrokenPipeError:  # `brdfval db list | head`
+        import os
+        import sys
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+def _print_list(args: argparse.Namespace) -> int:
     materials, where = _entries(args.db, args.seed)
     if args.json:
         keys = ("index", "name", "category", "anisotropy", "highlights", "two_colors", "rotation_deg",

@@ -475,6 +475,18 @@ class Database:
         order = {c: k for k, c in enumerate(CLASS_ORDER)}
         return dict(sorted(out.items(), key=lambda kv: order.get(kv[0], len(order))))
 
+    def verify(self) -> None:
+        """Check every file against the SHA-256 recorded in ``index.json``.
+
+        Raises `BRDFFormatError` naming the first file whose content changed since it was built.
+        """
+        for k, name in enumerate(self.names):
+            path = self._arrays.files[self._rows[k]]
+            want = self.metadata[name].get("sha256")
+            if want and hashlib.sha256(path.read_bytes()).hexdigest() != want:
+                raise BRDFFormatError(path, f"content differs from the checksum in {self.path / INDEX_FILE} "
+                                      "(damaged or edited); delete it and run `brdfval db synth` again")
+
     @property
     def template(self) -> str | None:
         """Name of the alignment template material when present (`DEFAULT_ALIGNMENT_TEMPLATE`)."""

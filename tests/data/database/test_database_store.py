@@ -130,6 +130,13 @@ def test_damaged_index_and_missing_files_are_named(built, tmp_path):
         load_database(copy)
     with pytest.raises(BRDFFormatError, match="does not exist"):
         load_database(tmp_path / "nowhere")
+    shutil.copy(built / "m076_fabric111.bin", copy / "m076_fabric111.bin")
+    load_database(copy).verify()
+    data = bytearray((copy / "m137_plastic01.bin").read_bytes())
+    data[8:16] = np.float64(0.5).tobytes()
+    (copy / "m137_plastic01.bin").write_bytes(bytes(data))
+    with pytest.raises(BRDFFormatError, match=r"m137_plastic01\.bin: content differs from the checksum"):
+        load_database(copy).verify()
 
 
 def test_database_views(built):
