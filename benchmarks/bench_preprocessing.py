@@ -60,9 +60,9 @@ def resampling_group(spec) -> str:
     return "isotropic diffuse/rough"
 
 
-def _resample_one(spec) -> dict:
+def _resample_one(spec, noise: float = 0.0) -> dict:
     truth = synthesize_spec(spec)
-    raw = raw_from_material(spec.index, seed=spec.seed)
+    raw = raw_from_material(spec.index, seed=spec.seed, noise=noise, noise_seed=spec.index)
     row = {"name": spec.name, "category": spec.category, "group": resampling_group(spec)}
     for key, (settings, highlights) in VARIANTS.items():
         start = time.perf_counter()
@@ -88,12 +88,13 @@ def _table(rows: list[dict], by: str, keys: list[str]) -> str:
     return "\n".join(lines)
 
 
-def bench_resampling(specs, workers: int) -> None:
+def bench_resampling(specs, workers: int, noise: float = 0.0) -> None:
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        rows = list(tqdm(pool.map(_resample_one, specs), total=len(specs), desc="resample", unit="material"))
+        rows = list(tqdm(pool.map(_resample_one, specs, [noise] * len(specs)), total=len(specs),
+                         desc="resample", unit="material"))
     keys = list(VARIANTS)
-    print(f"\n### Resampling: mean PSNR [dB] vs the true table ({len(rows)} materials, "
+    print(f"\n### Resampling: mean PSNR [dB] vs the true table ({len(rows)} materials, raw noise {noise:g}, "
           f"{time.perf_counter() - start:.0f} s wall, {workers} workers)\n")
     print(_table(rows, "group", keys))
     print()
@@ -160,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="database seed")
     parser.add_argument("--limit", type=int, default=0, help="at most this many materials per group (0: all)")
     parser.add_argument("--workers", type=int, default=2, help="processes for the resampling")
+    parser.add_argument("--noise", type=float, default=0.0,
+                        help="relative Gaussian noise on the raw measurements of the resampling run")
     parser.add_argument("--skip-resampling", action="store_true")
     parser.add_argument("--skip-alignment", action="store_true")
     args = parser.parse_args(argv)
@@ -172,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_alignment:
         bench_alignment(specs)
     if not args.skip_resampling:
-        bench_resampling(specs, args.workers)
+        bench_resampling(specs, args.workers, args.noise)
     return 0
 
 
