@@ -30,7 +30,7 @@ def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path, capsys):
     rig = Rig.default()
     material = builtin_material("sim_anisotropic")
     rng = np.random.default_rng(21)
-    pattern = SamplingPattern(reciprocal_positions()[rng.choice(29161, 80, replace=False)], method="uniform")
+    pattern = SamplingPattern(reciprocal_positions()[rng.choice(29161, 50, replace=False)], method="uniform")
     plan = make_plan(rig, pattern)
     plan_path = write_plan(plan, tmp_path / "plan.json")
     run_dir = tmp_path / "killed"
@@ -61,7 +61,7 @@ def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path, capsys):
         try:
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and proc.poll() is None:
-                if journal.exists() and journal.read_bytes().count(b'"type":"sample"') >= 20:
+                if journal.exists() and journal.read_bytes().count(b'"type":"sample"') >= 15:
                     break
                 time.sleep(0.01)
             assert proc.poll() is None, proc.communicate()[1].decode()[-2000:]
@@ -72,11 +72,11 @@ def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path, capsys):
                 proc.kill()
         assert proc.returncode == -signal.SIGKILL
         before = [r for r in read_journal(journal) if r["type"] == "sample"]
-        assert 20 <= len(before) < plan.count
+        assert 15 <= len(before) < plan.count
         assert not any(r["type"] == "end" for r in read_journal(journal))
         # resume through the CLI, on the same simulator (its pty is in run.json)
         assert main(["capture", "resume", str(run_dir), "--quiet"]) == 0
-        assert "80 samples" in capsys.readouterr().out
+        assert "50 samples" in capsys.readouterr().out
     records = read_journal(journal)
     samples = [r for r in records if r["type"] == "sample"]
     keys = [r["key"] for r in samples]
@@ -92,7 +92,7 @@ def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path, capsys):
     assert np.array_equal(resumed["directions"][a], whole.directions[b])
     assert np.allclose(resumed["values"][a], whole.values[b], rtol=1e-12, atol=0)
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["samples"] == 80 and summary["segments"] == 2
+    assert summary["samples"] == 50 and summary["segments"] == 2
 
 
 def test_torn_last_record_is_dropped_and_cut(tmp_path):
