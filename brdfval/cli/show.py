@@ -120,12 +120,12 @@ def _show(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = add_command(
         subparsers, "show", "picture of a BRDF's 288x288 mosaic and chosen 48x48 subspaces",
-        "brdfval show m076_fabric111 --out fabric111.png --subspace 60,60 --subspace 75,75",
+        "brdfval show m076_fabric111 --out fabric111.png --subspace 60,60 75,75",
     )
     p.add_argument("file", help="BRDF file (.bin, .exr, .binary, .bsdf) or database material name")
     p.add_argument("--out", required=True, help="PNG to write")
-    p.add_argument("--subspace", action="append", type=parse_subspace, metavar="TI,TV",
-                   help="also show this subspace enlarged (indices 0..5 or degrees); repeatable")
+    p.add_argument("--subspace", action="extend", nargs="+", type=parse_subspace, metavar="TI,TV",
+                   help="also show these subspaces enlarged (elevation indices 0..5 or degrees)")
     tone = p.add_mutually_exclusive_group()
     tone.add_argument("--exposure", type=float, default=None, help="linear sRGB with this exposure")
     tone.add_argument("--log", action="store_true", help="log tone mapping over 3 decades (the default)")

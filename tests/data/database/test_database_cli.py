@@ -72,6 +72,8 @@ def test_show_a_name_and_a_file(tmp_path, capsys):
     out = tmp_path / "f.png"
     argv = ["show", "m076_fabric111", "--out", str(out), "--subspace", "60,60", "--subspace", "5,5"]
     assert main(argv) == 0
+    assert main(["show", "m076_fabric111", "--out", str(tmp_path / "g.png"), "--subspace", "4,4", "5,5"]) == 0
+    np.testing.assert_array_equal(read_png(tmp_path / "g.png"), read_png(out))
     img = read_png(out)
     assert img.shape[0] == 576 and img.shape[1] > 576 + 192
     assert img[:576, :576].std() > 20  # a picture, not a flat field
