@@ -8,18 +8,20 @@ A *regular matrix* of resolution ``r`` along an azimuth takes the indices ``floo
 ``k = 0..r-1`` (exactly every ``48 / r``-th azimuth when ``r`` divides 48). Per subspace kind
 (`brdfval.reconstruction.subspaces`):
 
-* ``full`` (``ti < tv``): ``r_i x r_v`` matrix, ``r_i * r_v`` samples; ``r`` in `FULL_RESOLUTIONS`,
-  aspect ratio at most 2;
-* ``diagonal``: the symmetric ``r x r`` matrix, ``r (r + 1) / 2`` distinct reciprocal samples;
+* ``full`` (``ti < tv``): ``r_i x r_v`` matrix, ``r_i * r_v`` samples, ``r`` a divisor of 48
+  (`FULL_RESOLUTIONS`);
+* ``diagonal``: the symmetric ``r x r`` matrix, ``r (r + 1) / 2`` distinct reciprocal samples,
+  ``r`` a divisor of 48;
 * ``line`` (elevation 0 against 48 view azimuths): ``r`` samples, ``1 <= r <= 48``;
 * ``point``: its one sample.
 
 Tuning: each subspace is reconstructed independently, so the database error of a subspace depends
-only on its own resolution. The error of every candidate resolution is computed once (for the whole
-database at once, one spline factorisation per candidate), then an exact dynamic programme over the
-sample count picks, for any required count, the resolutions of least total error summed over the
-materials. Without a database, the resolutions are those of equal sample density (the same
-programme minimising ``sum m_s^2 / c_s``).
+only on its own resolution. The error of every candidate resolution is computed once for the whole
+database (`lattice_spline`: on a regular lattice of the torus the periodic spline is diagonal in
+Fourier space, so a candidate costs a few FFTs; the 1-D subspaces are solved directly), then an
+exact dynamic programme over the sample count picks, for any required count, the resolutions of
+least total error summed over the materials. Without a database, the resolutions are those of
+equal sample density (the same programme minimising ``sum m_s^2 / c_s``).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from brdfval.data.formats.pattern import SamplingPattern
 from brdfval.data.grid import N_PHI, N_RECIPROCAL_SAMPLES
 from brdfval.errors import BRDFValueError
 from brdfval.reconstruction.subspaces import Subspace, subspaces
-from brdfval.reconstruction.tps import node_kernel, solve_spline
+from brdfval.reconstruction.tps import node_coordinates, node_kernel, solve_spline, torus_kernel_2d
 from brdfval.sampling._database import database_names, database_truth
 
 __all__ = [
@@ -46,10 +48,13 @@ __all__ = [
     "regular_indices",
     "subspace_matrix_nodes",
     "FULL_RESOLUTIONS",
+    "lattice_spline",
 ]
 
-FULL_RESOLUTIONS = tuple(range(1, 17)) + (18, 20, 24)
-DIAGONAL_RESOLUTIONS = tuple(range(1, 33))
+#: Resolutions of the 2-D matrices: the divisors of 48, so the matrices are exactly regular
+#: (every ``48 / r``-th azimuth), and their splines have the closed form of `lattice_spline`.
+FULL_RESOLUTIONS = (1, 2, 3, 4, 6, 8, 12, 16, 24)
+DIAGONAL_RESOLUTIONS = (1, 2, 3, 4, 6, 8, 12, 16, 24, 48)
 LINE_RESOLUTIONS = tuple(range(1, 49))
 
 
@@ -78,6 +83,32 @@ def subspace_matrix_nodes(sub: Subspace, resolution: tuple[int, ...]) -> NDArray
     return pi * N_PHI + pv
 
 
+def lattice_spline(image: NDArray, r_i: int, r_v: int) -> NDArray:
+    """Periodic thin-plate spline through ``image`` sampled on the regular ``r_i x r_v`` lattice.
+
+    ``image`` is ``(48, 48, C)``; only its values at ``(48 / r_i) a, (48 / r_v) b`` are used; the
+    spline (`brdfval.reconstruction.tps`) is returned at all ``48 x 48`` nodes. On a lattice the
+    weight image is lattice-periodic in frequency, so with ``G^`` the kernel's spectrum and
+    ``A(q) = sum_{k = q mod r} G^(k)`` the weights' coarse spectrum is
+    ``48^2 / (r_i r_v) * DFT_r(y - mean y) / A`` and the spline ``mean y + IDFT(G^ * tiled weights)``:
+    exactly what the bordered solve gives, in ``O(m log m)`` per candidate.
+    """
+    si, sv = N_PHI // r_i, N_PHI // r_v
+    if si * r_i != N_PHI or sv * r_v != N_PHI:
+        raise ValueError(f"lattice resolutions must divide {N_PHI}, got {r_i} x {r_v}")
+    y = image[::si, ::sv]
+    c = y.mean(axis=(0, 1), keepdims=True)
+    if r_i * r_v == 1:
+        return np.broadcast_to(c, image.shape).copy()
+    g_hat = np.real(np.fft.fft2(torus_kernel_2d()))
+    alias = g_hat.reshape(si, r_i, sv, r_v).sum(axis=(0, 2))
+    alias[0, 0] = 1.0
+    omega = np.fft.fft2(y - c, axes=(0, 1)) / alias[..., None] * (N_PHI * N_PHI / (r_i * r_v))
+    omega[0, 0] = 0.0
+    spectrum = g_hat[..., None] * np.tile(omega, (si, sv, 1))
+    return np.real(np.fft.ifft2(spectrum, axes=(0, 1))) + c
+
+
 def _candidates(sub: Subspace, max_count: int) -> list[tuple[int, ...]]:
     if sub.kind == "point":
         return [(1,)]
@@ -85,12 +116,7 @@ def _candidates(sub: Subspace, max_count: int) -> list[tuple[int, ...]]:
         return [(r,) for r in LINE_RESOLUTIONS if r <= max_count]
     if sub.kind == "diagonal":
         return [(r,) for r in DIAGONAL_RESOLUTIONS if r * (r + 1) // 2 <= max_count]
-    return [
-        (a, b)
-        for a in FULL_RESOLUTIONS
-        for b in FULL_RESOLUTIONS
-        if a * b <= max_count and max(a, b) <= 2 * min(a, b)
-    ]
+    return [(a, b) for a in FULL_RESOLUTIONS for b in FULL_RESOLUTIONS if a * b <= max_count]
 
 
 @dataclass
@@ -149,25 +175,31 @@ def tune_uniform(db: Any | None = None, max_count: int = 2007, progress: bool = 
             options.append(opts)
         return UniformTuning(options, "equal density")
     truth = database_truth(db)
-    C = truth.shape[1]
     options: list[list] = [[] for _ in subs]
     bar = tqdm(total=sum(len(c) for c in cands), desc="uniform tuning", unit="matrix", disable=not progress)
-    for kind in ("point", "line", "diagonal", "full"):
-        group = [s for s in subs if s.kind == kind]
-        # the subspaces of one kind share nodes and kernel: one solve for all of them
-        y = np.concatenate([truth[s.sample_ids] for s in group], axis=1)
-        K, P = node_kernel(kind)
-        for r in cands[group[0].index]:
-            nodes = subspace_matrix_nodes(group[0], r)
-            if kind == "point":
-                errs = np.zeros(len(group))
-            else:
+    for s, cs in zip(subs, cands, strict=True):
+        y = truth[s.sample_ids]
+        if s.kind in ("full", "diagonal"):
+            image = np.zeros((N_PHI, N_PHI, y.shape[1]))
+            x = node_coordinates(s.kind)
+            if s.kind == "diagonal":  # symmetric: the lower triangle mirrors the upper one
+                image[x[:, 1], x[:, 0]] = y
+            image[x[:, 0], x[:, 1]] = y
+        for r in cs:
+            nodes = subspace_matrix_nodes(s, r)
+            if s.kind == "point":
+                err = 0.0
+            elif s.kind == "line":
+                K, P = node_kernel("line")
                 w, c = solve_spline(K[np.ix_(nodes, nodes)], P[nodes], y[nodes])
                 diff = K[:, nodes] @ w + P @ c - y
-                errs = np.einsum("ij,ij->j", diff, diff).reshape(len(group), C).sum(axis=1) / 3.0
-            for s, e in zip(group, errs, strict=True):
-                options[s.index].append((r, len(nodes), float(e)))
-            bar.update(len(group))
+                err = float(np.einsum("ij,ij->", diff, diff)) / 3.0
+            else:
+                recon = lattice_spline(image, r[0], r[-1])
+                diff = recon[x[:, 0], x[:, 1]] - y
+                err = float(np.einsum("ij,ij->", diff, diff)) / 3.0
+            options[s.index].append((r, len(nodes), err))
+            bar.update(1)
     bar.close()
     return UniformTuning(options, f"database of {len(database_names(db))} materials")
 
