@@ -48,12 +48,15 @@ def test_full_build_under_two_minutes_and_matches_table1(tmp_path, capsys):
             ratio = second_highlight_ratio(table)
             assert (ratio < 0.15) if m["highlights"] == 1 else (ratio > 0.25), name
 
-    # Rerunning finds everything built; `brdfval main` then only summarises.
+    # Rerunning finds everything built (what `brdfval main` does first), then the summary.
     start = time.perf_counter()
-    assert main(["main", "--db", str(folder), "--quiet"]) == 0
-    assert time.perf_counter() - start < 30.0
+    assert main(["db", "synth", "--out", str(folder), "--quiet"]) == 0
+    assert time.perf_counter() - start < 10.0
+    assert main(["db", "summary", "--db", str(folder)]) == 0
     out = capsys.readouterr().out
-    assert "materials:  150" in out and "total" in out
+    assert "materials:  150" in out and "incomplete" not in out
+    total = next(x for x in out.splitlines() if x.startswith("total"))
+    assert total.split() == ["total", "150", "37", "57", "63", "31", "6"]
 
 
 @pytest.mark.slow
