@@ -1,0 +1,67 @@
+"""``brdfval sample | reconstruct | psnr | show-pattern`` end to end on real files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from brdfval.cli import main
+from brdfval.cli.sampling import pattern_paths
+from brdfval.data.database import synthesize_material
+from brdfval.data.formats import read_brdf, read_pattern, write_brdf
+from brdfval.experiments.metrics import psnr
+from brdfval.imaging import read_png
+
+
+@pytest.fixture()
+def brdf_file(tmp_path):
+    path = tmp_path / "m020_fabric20.bin"
+    write_brdf(synthesize_material("m020_fabric20"), path)
+    return path
+
+
+def test_sample_reconstruct_psnr_show(tmp_path, brdf_file, capsys):
+    out = tmp_path / "adaptive_{count}.json"
+    assert main(["sample", "--method", "adaptive", "--count", "60", "120", "--passes", "1",
+                 "--brdf", str(brdf_file), "--out", str(out)]) == 0
+    p60, p120 = (read_pattern(tmp_path / f"adaptive_{c}.json") for c in (60, 120))
+    assert (p60.count, p120.count) == (60, 120) and p120.method == "adaptive"
+
+    recon = tmp_path / "recon.exr"
+    assert main(["reconstruct", "--brdf", str(brdf_file), "--pattern", str(tmp_path / "adaptive_120.json"),
+                 "--out", str(recon)]) == 0
+    table, rebuilt = read_brdf(brdf_file), read_brdf(recon)
+    np.testing.assert_allclose(rebuilt.at(p120.positions), table.at(p120.positions), rtol=1e-3)  # half EXR
+    capsys.readouterr()
+    assert main(["psnr", str(brdf_file), str(recon), "--quiet"]) == 0
+    assert float(capsys.readouterr().out) == pytest.approx(psnr(table, rebuilt), abs=1e-3)
+
+    png = tmp_path / "p.png"
+    assert main(["show-pattern", str(tmp_path / "adaptive_120.json"), "--out", str(png),
+                 "--brdf", str(brdf_file)]) == 0
+    img = read_png(png)
+    assert img.shape == (576, 576, 3)
+    red = np.all(img == [255, 40, 40], axis=2)
+    assert 120 * 4 - 12 <= red.sum() <= 120 * 4  # each sample 2x2 pixels, a few under the grid lines
+
+
+def test_uniform_untuned_and_errors(tmp_path, brdf_file, capsys):
+    out = tmp_path / "u.json"
+    assert main(["sample", "--method", "uniform", "--untuned", "--count", "297", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["method"] == "uniform" and doc["count"] == 297
+    assert main(["sample", "--method", "adaptive", "--count", "100", "--out", str(out)]) == 1
+    assert "needs --brdf" in capsys.readouterr().err
+    assert main(["reconstruct", "--brdf", str(brdf_file), "--pattern", str(tmp_path / "missing.json"),
+                 "--out", str(tmp_path / "r.bin")]) == 1
+    assert "missing.json" in capsys.readouterr().err
+
+
+def test_default_counts_are_the_papers(capsys):
+    with pytest.raises(SystemExit):
+        main(["sample", "--help"])
+    text = capsys.readouterr().out
+    assert "[297, 466, 911, 1438, 2007]" in text and "example:" in text
+    assert [p.name for p in pattern_paths("x.json", [297, 466])] == ["x_297.json", "x_466.json"]

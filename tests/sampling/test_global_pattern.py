@@ -1,0 +1,60 @@
+"""The global pattern: Algorithm 1 over a database, alignment slice reserved."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from brdfval.data.database import synthesize_material
+from brdfval.data.grid import reciprocal_sample_id
+from brdfval.experiments.metrics import psnr
+from brdfval.preprocessing.alignment import alignment_slice_positions
+from brdfval.reconstruction import reconstruct_pattern
+from brdfval.reconstruction.subspaces import sample_values
+from brdfval.sampling import Algorithm1, global_pattern
+from brdfval.sampling._database import database_truth
+
+
+@pytest.fixture(scope="module")
+def small_db():
+    return [synthesize_material(n) for n in ("m020_fabric20", "m041_fabric55", "m106_leather02")]
+
+
+def test_alignment_slice_reserved_and_counted(small_db):
+    p = global_pattern(small_db, 150, passes=1, align=False)
+    assert p.method == "global" and p.count == 150
+    slice_ids = set(reciprocal_sample_id(alignment_slice_positions()).tolist())
+    assert len(slice_ids) == 48 and slice_ids <= set(p.sample_ids.tolist())
+    assert p.parameters["reserved_alignment_samples"] == 48 and p.parameters["materials"] == 3
+
+
+def test_database_truth_stacks_materials(small_db):
+    y = database_truth(small_db)
+    assert y.shape == (29161, 9)
+    np.testing.assert_array_equal(y[:, 3:6], sample_values(small_db[1].values))
+
+
+def test_compression_keeps_the_error_measure(small_db):
+    y = database_truth(small_db)
+    exact = Algorithm1(y)
+    packed = Algorithm1(y, compress=1e-12)
+    assert sum(sp.C for sp in packed.splines) < sum(sp.C for sp in exact.splines)
+    exact.step1()
+    exact.grow(80)
+    for sp_exact, sp_packed in zip(exact.splines, packed.splines, strict=True):
+        for node in sp_exact.nodes:
+            sp_packed.add(node)
+    # same samples: the same total and per-subspace errors (compression drops no energy here)
+    assert packed.sse == pytest.approx(exact.sse, rel=1e-8)
+    np.testing.assert_allclose(packed.subspace_psnr(), exact.subspace_psnr(), atol=1e-6)
+    assert packed.lowest_psnr_subspace() == exact.lowest_psnr_subspace()
+
+
+def test_global_serves_the_database_better_than_one_material_pattern(small_db):
+    g = global_pattern(small_db, 200, passes=0, align=False, reserve_alignment=False)
+    from brdfval.sampling import adaptive_pattern
+
+    a = adaptive_pattern(small_db[0], 200, passes=0)
+    mean_g = np.mean([psnr(t, reconstruct_pattern(t, g)) for t in small_db])
+    mean_a = np.mean([psnr(t, reconstruct_pattern(t, a)) for t in small_db])
+    assert mean_g > mean_a
