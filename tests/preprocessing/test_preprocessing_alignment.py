@@ -108,3 +108,20 @@ def test_costs_and_bad_input(own_frame):
     with pytest.raises(BRDFValueError, match="NaN"):
         estimate_shift_from_slice(np.full(48, np.nan), table)
     assert estimate_shift_from_slice(table.at(alignment_slice_positions()), table) == 0  # RGB rows
+
+
+def test_strongly_anisotropic_database_materials_align(template):
+    """The issue's target: at least 95 % within one step (modulo 180 degrees), full tables."""
+    from brdfval.data.database import material_specs, synthesize_spec
+
+    strong = [s for s in material_specs() if s.anisotropy == "strong"]
+    assert len(strong) == 37
+    full, sliced = [], []
+    for spec in strong:
+        table = synthesize_spec(spec)
+        truth = spec.rotation_deg / 7.5
+        full.append(float(shift_distance(estimate_shift(table, template), truth)) <= 1)
+        from_slice = estimate_shift_from_slice(slice_values(table), template)
+        sliced.append(float(shift_distance(from_slice, truth)) <= 1)
+    assert np.mean(full) >= 0.95
+    assert np.mean(sliced) >= 0.9

@@ -110,3 +110,21 @@ def test_linear_domain_clamps_and_counts():
 def test_resample_refuses_other_inputs():
     with pytest.raises(BRDFValueError, match="needs a RawMeasurement"):
         resample(np.zeros((81, 81, 3)))
+
+
+@pytest.mark.parametrize(("name", "kind"), [("m033_fabric42", "strong anisotropic"),
+                                            ("m139_plastic03", "isotropic specular"),
+                                            ("m001_paper01", "diffuse")])
+def test_highlight_step_on_database_materials(name, kind):
+    """Resampled-from-raw vs the true table: the step helps specular/anisotropic, never hurts diffuse."""
+    from brdfval.data.database import synthesize_material
+    from brdfval.preprocessing.raw import raw_from_material
+
+    truth = synthesize_material(name)
+    raw = raw_from_material(name)
+    plain = psnr(truth, resample(raw, highlights=False))
+    aware = psnr(truth, resample(raw, highlights=True))
+    if kind == "diffuse":
+        assert aware >= plain - 0.01
+    else:
+        assert aware > plain + 1.0
