@@ -70,7 +70,7 @@ __all__ = [
 ]
 
 #: Version of the generator; a database folder built by another version is never reused.
-GENERATOR_VERSION: int = 1
+GENERATOR_VERSION: int = 2
 
 #: Classes in the order of the global index.
 CLASS_ORDER: tuple[str, ...] = (
