@@ -173,6 +173,26 @@ class RawMeasurement:
         self.rgb = rgb
         self.sample_fields = fields
 
+    @classmethod
+    def from_samples(cls, directions_deg: ArrayLike, rgb: ArrayLike, name: str = "unnamed",
+                     metadata: dict[str, Any] | None = None, **fields: ArrayLike) -> RawMeasurement:
+        """Measurement from samples in any order: ``directions_deg (6561, 4)`` and ``rgb (6561, 3)``.
+
+        Each row of ``directions_deg`` is ``(theta_i, phi_i, theta_v, phi_v)`` in degrees (the
+        layout of a capture's direction list); ``fields`` are per-sample arrays ``(6561,)``, for
+        example ``exposure=...``. The same checks as reading a file apply (missing or repeated
+        pairs, directions not of the sampling, sizes, NaN) and raise `BRDFValueError`.
+        """
+        d = np.asarray(directions_deg, dtype=np.float64)
+        if d.ndim != 2 or d.shape[1] != 4:
+            raise BRDFValueError(f"raw sample directions must be an (n, 4) array, got shape {d.shape}")
+        values = np.asarray(rgb, dtype=np.float64)
+        if values.ndim != 2 or values.shape[1] != 3:
+            raise BRDFValueError(f"raw sample values must be an (n, 3) RGB array, got shape {values.shape}")
+        header = {"name": name, "metadata": dict(metadata or {})}
+        return _assemble(None, header, [d[:, k] for k in range(4)], values,
+                         {k: np.asarray(v).ravel() for k, v in fields.items()})
+
     @property
     def luminance(self) -> NDArray:
         """Rec.709 luminance ``(81, 81)``."""
@@ -310,45 +330,54 @@ def write_raw(raw: RawMeasurement, path: str | os.PathLike[str]) -> Path:
                                 f"use one of {', '.join(RAW_EXTENSIONS)}")
 
 
-def _assemble(path: Path, header: dict, angles: list[NDArray], rgb: NDArray,
+def _assemble(path: Path | None, header: dict, angles: list[NDArray], rgb: NDArray,
               fields: dict[str, NDArray]) -> RawMeasurement:
-    """Match samples to the 81 x 81 pairs; raise `BRDFFormatError` on any inconsistency."""
+    """Match samples to the 81 x 81 pairs.
+
+    Raises `BRDFFormatError` naming ``path`` on any inconsistency, or `BRDFValueError` when
+    ``path`` is None (samples given in memory).
+    """
+
+    def fail(problem: str) -> BRDFFormatError | BRDFValueError:
+        if path is None:
+            return BRDFValueError(f"raw samples: {problem}")
+        return BRDFFormatError(path, problem)
+
     n = rgb.shape[0]
     lengths = {"theta_i_deg": angles[0].size, "phi_i_deg": angles[1].size, "theta_v_deg": angles[2].size,
                "phi_v_deg": angles[3].size, "rgb": n, **{f"field {k}": v.size for k, v in fields.items()}}
     if len(set(lengths.values())) != 1:
-        raise BRDFFormatError(path, "arrays have mismatched sizes: "
-                              + ", ".join(f"{k} {v}" for k, v in lengths.items()))
+        raise fail("arrays have mismatched sizes: "
+                   + ", ".join(f"{k} {v}" for k, v in lengths.items()))
     if rgb.ndim != 2 or rgb.shape[1] != 3:
-        raise BRDFFormatError(path, f"rgb must have 3 columns (R, G, B), got shape {rgb.shape}")
+        raise fail(f"rgb must have 3 columns (R, G, B), got shape {rgb.shape}")
     for label, arr in (("direction angles", np.concatenate(angles)), ("rgb values", rgb)):
         bad = ~np.isfinite(arr)
         if bad.any():
-            raise BRDFFormatError(path, f"holds {int(bad.sum())} NaN or infinite {label}")
+            raise fail(f"holds {int(bad.sum())} NaN or infinite {label}")
     a = raw_direction_index(angles[0], angles[1])
     b = raw_direction_index(angles[2], angles[3])
     off = (a < 0) | (b < 0)
     if off.any():
         k = int(np.nonzero(off)[0][0])
         which, j = ("light", 0) if a[k] < 0 else ("view", 2)
-        raise BRDFFormatError(
-            path, f"{int(off.sum())} samples have directions outside the 81-direction sampling; first: "
-                  f"sample {k}, {which} direction (theta, phi) = "
-                  f"({angles[j][k]:g}, {angles[j + 1][k]:g}) deg")
+        raise fail(f"{int(off.sum())} samples have directions outside the 81-direction sampling; first: "
+                   f"sample {k}, {which} direction (theta, phi) = "
+                   f"({angles[j][k]:g}, {angles[j + 1][k]:g}) deg")
     pair = a * N_RAW_DIRECTIONS + b
     counts = np.bincount(pair, minlength=N_RAW_PAIRS)
     if (counts > 1).any():
         dup = int(np.nonzero(counts > 1)[0][0])
-        raise BRDFFormatError(path, f"{int((counts > 1).sum())} light/view pairs appear more than once; "
-                                    f"first: {_describe_pair(dup)}")
+        raise fail(f"{int((counts > 1).sum())} light/view pairs appear more than once; "
+                   f"first: {_describe_pair(dup)}")
     if (counts == 0).any():
         missing = np.nonzero(counts == 0)[0]
-        raise BRDFFormatError(path, f"missing {missing.size} of the {N_RAW_PAIRS} light/view pairs "
-                                    f"(has {n} samples); first missing: {_describe_pair(int(missing[0]))}")
+        raise fail(f"missing {missing.size} of the {N_RAW_PAIRS} light/view pairs "
+                   f"(has {n} samples); first missing: {_describe_pair(int(missing[0]))}")
     order = np.argsort(pair)
     values = rgb[order].reshape(N_RAW_DIRECTIONS, N_RAW_DIRECTIONS, 3)
     sample_fields = {k: v[order].reshape(N_RAW_DIRECTIONS, N_RAW_DIRECTIONS) for k, v in fields.items()}
-    return RawMeasurement(values, name=str(header.get("name", path.stem)),
+    return RawMeasurement(values, name=str(header.get("name", path.stem if path else "unnamed")),
                           metadata=dict(header.get("metadata", {})), sample_fields=sample_fields)
 
 

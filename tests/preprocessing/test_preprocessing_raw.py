@@ -220,3 +220,18 @@ def test_measurement_validates_its_arrays():
         RawMeasurement(bad)
     with pytest.raises(BRDFValueError, match="per-sample field 'exposure'"):
         RawMeasurement(np.zeros((81, 81, 3)), sample_fields={"exposure": np.zeros(10)})
+
+
+def test_from_samples_in_a_capture_layout():
+    """The capture planner's 81 x 81 direction list (illumination fastest) is accepted as is."""
+    from brdfval.capture.planner import bonn_directions
+
+    dirs = bonn_directions()
+    rgb = _lobe(*np.radians(dirs).T)
+    raw = RawMeasurement.from_samples(dirs, rgb, name="captured", exposure=np.full(len(dirs), 0.02))
+    np.testing.assert_allclose(raw.rgb, raw_from_function(_lobe).rgb)
+    assert raw.name == "captured" and np.all(raw.sample_fields["exposure"] == 0.02)
+    with pytest.raises(BRDFValueError, match="raw samples: missing 1 of the 6561"):
+        RawMeasurement.from_samples(dirs[1:], rgb[1:])
+    with pytest.raises(BRDFValueError, match=r"\(n, 4\) array"):
+        RawMeasurement.from_samples(dirs[:, :3], rgb)
