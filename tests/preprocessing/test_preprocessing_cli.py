@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 
 from brdfval.cli import main
 from brdfval.data.database import material_spec, synthesize_material
@@ -57,3 +58,14 @@ def test_raw_synth_from_a_table_and_errors(tmp_path, capsys, random_table):
     assert main(["resample", str(tmp_path / "bad.npz"), "--out", str(tmp_path / "x.bin")]) == 1
     err = capsys.readouterr().err
     assert "bad.npz" in err and "not a numpy .npz archive" in err
+
+
+def test_help_has_examples(capsys):
+    from brdfval.cli import build_parser
+
+    parser = build_parser()
+    for argv in (["raw", "--help"], ["raw", "synth", "--help"], ["raw", "info", "--help"],
+                 ["resample", "--help"], ["align", "--help"]):
+        with pytest.raises(SystemExit):
+            parser.parse_args(argv)
+        assert "example:\n  brdfval " in capsys.readouterr().out
