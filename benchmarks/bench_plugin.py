@@ -42,9 +42,9 @@ def _render_seconds(mi, scene, spp: int, seed: int) -> tuple[float, np.ndarray]:
 def bench_render_time(mi, res: int, spp: int, repeats: int) -> float:
     """Warm render times (median of ``repeats``) of plugin and built-in; returns the ratio."""
     import brdfval_mitsuba as bm
-    from brdfval_mitsuba.utia_tabulate import tabulate_bsdf
 
     from brdfval.rendering.scenes import load_scene
+    from brdfval.rendering.tabulate import tabulate_bsdf
 
     table = tabulate_bsdf(mi.load_dict(ROUGH), name="m950_roughconductor01")
     scenes = {
@@ -78,9 +78,9 @@ def bench_variance(mi, res: int, spp: int, seeds: int) -> dict[str, float]:
     sharp highlight dominates, so BSDF sampling can change little.
     """
     import brdfval_mitsuba as bm
-    from brdfval_mitsuba.utia_tabulate import tabulate_bsdf
 
     from brdfval.rendering.scenes import load_scene
+    from brdfval.rendering.tabulate import tabulate_bsdf
 
     table = tabulate_bsdf(mi.load_dict(GLOSSY), name="m951_glossy01")
     print(f"\n[2] glossy anisotropic table (GGX Cu, alpha 0.15 / 0.4, tabulated), {res}x{res}, "

@@ -16,11 +16,11 @@ register_table(table, key=None) -> str / unregister_table(key) / get_table(key)
     Registry of in-memory tables referenced by ``<string name="table_key" .../>``.
 bsdf_class() -> type
     The plugin class of the current variant (for subclassing), also ``UTIABSDF``.
-utia_tabulate.tabulate_bsdf(bsdf, name="tabulated", **metadata) -> BRDFTable
-    Any Mitsuba BSDF tabulated on the UTIA grid (``import brdfval_mitsuba.utia_tabulate``).
+
+Any Mitsuba BSDF is tabulated on the UTIA grid by `brdfval.rendering.tabulate.tabulate_bsdf`.
 
 Modules: `utia_bsdf` (the plugin), `utia_sampling` (importance-sampling tables),
-`utia_registry` (in-memory tables, `utia_dict`), `utia_tabulate`.
+`utia_registry` (in-memory tables, `utia_dict`).
 """
 
 from __future__ import annotations

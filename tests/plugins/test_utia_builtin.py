@@ -26,7 +26,7 @@ BUILTINS = {
 
 @pytest.fixture(scope="module")
 def tabulated(mi):
-    from brdfval_mitsuba.utia_tabulate import tabulate_bsdf
+    from brdfval.rendering.tabulate import tabulate_bsdf
 
     return {name: tabulate_bsdf(mi.load_dict(entry), name=f"m950_{name}01")
             for name, (entry, _, _) in BUILTINS.items()}
@@ -35,7 +35,8 @@ def tabulated(mi):
 @pytest.mark.parametrize("name", list(BUILTINS))
 def test_plugin_at_grid_nodes_equals_tabulation(mi, tabulated, name):
     import brdfval_mitsuba as bm
-    from brdfval_mitsuba.utia_tabulate import tabulate_bsdf
+
+    from brdfval.rendering.tabulate import tabulate_bsdf
 
     table = tabulated[name]
     assert np.isfinite(table.values).all() and table.values.max() > 0
