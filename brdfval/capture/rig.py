@@ -20,9 +20,9 @@ their axis ranges. At ``theta_v = 0`` the platform angle is free and set to 0; a
 the light azimuth is free and set to 0.
 
 Forbidden zone: the light arm shadows (or hits) the camera arm when the angle between the light
-and camera directions is below ``min_separation_deg``. Such a pair is measured with the light
-nudged along its elevation axis until the separation is exactly the minimum (the nominal grid
-position keeps its label; the nudge is recorded in the plan).
+and camera directions is below ``min_separation_deg``. Such a pair is measured with both arms
+turned apart about their bisector to exactly the minimum separation (`Rig.nudge`; the nominal
+grid position keeps its label, the plan and journal record the nudge and the angles reached).
 """
 
 from __future__ import annotations
@@ -219,7 +219,7 @@ class Rig:
         positions
             ``(n, 4)`` in the order of `axes`.
         nudged
-            ``(n,)`` bool: the pair lay in the forbidden zone and the light elevation was moved.
+            ``(n,)`` bool: the pair lay in the forbidden zone and was measured nudged (`nudge`).
 
         Raises
         ------
@@ -227,37 +227,49 @@ class Rig:
             A direction no axis setting reaches (beyond an elevation limit).
         """
         d = np.asarray(directions_deg, dtype=np.float64).reshape(-1, 4)
+        sep = separation_deg(d[:, 0], d[:, 1] - d[:, 3], d[:, 2])
+        nudged = sep < self.min_separation_deg - 1e-9
+        if np.any(nudged):
+            d = d.copy()
+            d[nudged] = self.nudge(d[nudged])
         ti, pi, tv, pv = d.T
         platform = np.where(tv < 1e-9, 0.0, _wrap180(-pv))
         lazim = np.where(ti < 1e-9, 0.0, _wrap180(pi + np.where(tv < 1e-9, 0.0, -pv)))
-        light_el = ti.copy()
-        sep = separation_deg(ti, lazim, tv)
-        nudged = sep < self.min_separation_deg - 1e-9
-        if np.any(nudged):
-            light_el[nudged] = self._nudge(ti[nudged], lazim[nudged], tv[nudged])
-        pos = np.stack([platform, light_el, lazim, tv], axis=1)
+        pos = np.stack([platform, ti, lazim, tv], axis=1)
         for k, axis in enumerate(self.axes):
             axis.check(pos[:, k])
         return pos, nudged
 
-    def _nudge(self, ti: NDArray, lazim: NDArray, tv: NDArray) -> NDArray:
-        """Light elevation moved (up, or down near the top limit) to the minimum separation."""
-        top = self.axes[1].max_deg
-        target = self.min_separation_deg
-        out = ti.copy()
-        for sign in (1.0, -1.0):
-            lo = np.zeros_like(ti)
-            hi = np.full_like(ti, 2.0 * target + 1.0)
-            for _ in range(40):  # vectorised bisection on the nudge size
-                mid = 0.5 * (lo + hi)
-                ok = separation_deg(np.abs(ti + sign * mid), lazim, tv) >= target
-                hi = np.where(ok, mid, hi)
-                lo = np.where(ok, lo, mid)
-            cand = ti + sign * hi
-            fits = (cand <= top) & (cand >= 0.0)
-            take = fits & (out == ti)
-            out = np.where(take, cand, out)
-        return out
+    def nudge(self, directions_deg: ArrayLike) -> NDArray:
+        """Directions moved out of the forbidden zone: same bisector, separation = the minimum.
+
+        Light and camera turn apart symmetrically about their bisector, each by half of the
+        missing separation. By reciprocity ``B(i, v) = B(v, i)`` the first-order change of the
+        value cancels at retro-reflection (``i = v``) and nearly so close to it, so the nudged
+        reading stays a good estimate of the nominal one. At ``i = v`` the arms part along the
+        light's azimuth.
+        """
+        d = np.radians(np.asarray(directions_deg, dtype=np.float64).reshape(-1, 4))
+
+        def vec(t: NDArray, p: NDArray) -> NDArray:
+            return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1)
+
+        li, cv = vec(d[:, 0], d[:, 1]), vec(d[:, 2], d[:, 3])
+        m = li + cv
+        m /= np.linalg.norm(m, axis=1, keepdims=True)
+        u = li - cv
+        u -= (u * m).sum(axis=1, keepdims=True) * m
+        norm = np.linalg.norm(u, axis=1, keepdims=True)
+        e = np.stack([np.cos(d[:, 1]), np.sin(d[:, 1]), np.zeros(len(d))], axis=1)
+        e -= (e * m).sum(axis=1, keepdims=True) * m
+        u = np.where(norm > 1e-9, u / np.maximum(norm, 1e-300), e / np.linalg.norm(e, axis=1, keepdims=True))
+        h = np.radians(self.min_separation_deg) / 2.0
+        out = []
+        for w in (np.cos(h) * m + np.sin(h) * u, np.cos(h) * m - np.sin(h) * u):
+            theta = np.degrees(np.arccos(np.clip(w[:, 2], -1.0, 1.0)))
+            phi = np.mod(np.degrees(np.arctan2(w[:, 1], w[:, 0])), 360.0)
+            out += [theta, phi]
+        return np.stack(out, axis=1)
 
     def directions(self, positions: ArrayLike) -> NDArray:
         """Specimen-frame directions ``(n, 4)`` in degrees seen at axis positions ``(n, 4)`` (inverse map)."""

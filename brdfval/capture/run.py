@@ -482,6 +482,7 @@ def run_capture(
     plan_path: str | Path | None = None,
     durable: bool = True,
     assemble: bool = True,
+    extra: dict[str, Any] | None = None,
 ) -> RunResult:
     """Run a capture into a new ``run_dir`` (see the module docstring).
 
@@ -505,6 +506,7 @@ def run_capture(
         "white_reflectance": white_reflectance,
         "source": "plan" if source is None or isinstance(source, FixedPattern) else type(source).__name__,
         **instrument.description,
+        **(extra or {}),
     }
     write_text_atomic(run_dir / "run.json", json.dumps(meta, indent=2) + "\n")
     return _execute(plan, instrument, run_dir, source, progress, white_reflectance, durable)

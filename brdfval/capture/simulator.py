@@ -111,8 +111,7 @@ class Faults:
             kind, sep, value = item.partition("@") if "@" in item else item.partition("=")
             if kind not in FAULT_KINDS or not sep:
                 raise BRDFValueError(
-                    f"fault {item!r}: expected KIND=RATE or KIND@COMMAND, "
-                    f"KIND in {', '.join(FAULT_KINDS)}"
+                    f"fault {item!r}: expected KIND=RATE or KIND@COMMAND, KIND in {', '.join(FAULT_KINDS)}"
                 )
             try:
                 if sep == "@":

@@ -130,11 +130,40 @@ def _report(result) -> None:
     )
 
 
+def _live_source(spec: dict | None):
+    """A live method's sample source from its run.json description (None: the plan's samples)."""
+    if not spec:
+        return None
+    from brdfval.sampling.measurement import StepSource
+
+    count = int(spec["count"])
+    if spec["method"] == "slices":
+        from brdfval.sampling.slices import slices_steps
+
+        return StepSource(slices_steps(count))
+    from brdfval.data.database.store import load_database
+    from brdfval.sampling.proposed2 import proposed2_steps
+    from brdfval.sampling.templates import TemplateLibrary
+
+    library = TemplateLibrary.from_database(load_database(spec.get("db")))
+    return StepSource(proposed2_steps(library, count, exclude=spec.get("exclude")))
+
+
 def _run(args: argparse.Namespace) -> int:
     from brdfval.capture.planner import read_plan
     from brdfval.capture.run import run_capture
 
     plan = read_plan(args.plan)
+    live = (
+        {"method": args.live, "count": args.count, "db": args.db, "exclude": args.exclude}
+        if args.live
+        else None
+    )
+    if live and not args.count:
+        from brdfval.errors import BRDFValueError
+
+        raise BRDFValueError("--live needs --count (the number of samples the method may take)")
+    source = _live_source(live)
     inst = _connect(args, plan.rig)
     try:
         result = run_capture(
@@ -145,6 +174,8 @@ def _run(args: argparse.Namespace) -> int:
             white_reflectance=args.white_reflectance,
             plan_path=args.plan,
             assemble=not args.no_table,
+            source=source,
+            extra={"live": live},
         )
     finally:
         inst.close()
@@ -171,7 +202,7 @@ def _resume(args: argparse.Namespace) -> int:
     plan = read_plan(run_dir / "plan.json")
     inst = _connect(args, plan.rig)
     try:
-        result = resume_capture(run_dir, inst, progress=not args.quiet)
+        result = resume_capture(run_dir, inst, progress=not args.quiet, source=_live_source(meta.get("live")))
     finally:
         inst.close()
     _report(result)
@@ -257,6 +288,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--plan", required=True, help="plan file from `capture plan`")
     r.add_argument("--out", required=True, help="run folder (journal, table.bin, summary.json)")
     r.add_argument("--white-reflectance", type=float, default=0.99, help="reflectance of the white standard")
+    r.add_argument(
+        "--live",
+        choices=("slices", "proposed2"),
+        default=None,
+        help="let this method choose each next sample from the values measured so far "
+        "(the plan then only gives rig and brackets)",
+    )
+    r.add_argument("--count", type=int, default=None, help="samples for --live")
+    r.add_argument("--db", default=None, help="database folder for --live proposed2 (default: built-in)")
+    r.add_argument("--exclude", default=None, help="material never chosen as template (--live proposed2)")
     r.add_argument(
         "--no-table",
         action="store_true",

@@ -133,3 +133,46 @@ def test_plan_run_resume_commands(tmp_path, capsys):
         == 1
     )
     assert "cannot open serial port" in capsys.readouterr().err
+
+
+def test_live_method_from_the_command_line(tmp_path, capsys):
+    rng = np.random.default_rng(3)
+    pattern = SamplingPattern(reciprocal_positions()[rng.choice(29161, 2, replace=False)], method="uniform")
+    write_pattern(pattern, tmp_path / "pattern.json")
+    assert (
+        main(
+            [
+                "capture",
+                "plan",
+                "--pattern",
+                str(tmp_path / "pattern.json"),
+                "--out",
+                str(tmp_path / "plan.json"),
+            ]
+        )
+        == 0
+    )
+    with GonioSimulator(builtin_material("sim_anisotropic"), Rig.default()) as sim:
+        argv = [
+            "capture",
+            "run",
+            "--port",
+            sim.url,
+            "--plan",
+            str(tmp_path / "plan.json"),
+            "--out",
+            str(tmp_path / "live"),
+            "--quiet",
+            "--no-table",
+            "--live",
+            "slices",
+            "--count",
+            "120",
+        ]
+        assert main(argv) == 0
+        assert "120 samples" in capsys.readouterr().out
+        assert main(["capture", "resume", str(tmp_path / "live"), "--quiet"]) == 0
+    meta = json.loads((tmp_path / "live" / "run.json").read_text())
+    assert meta["live"]["method"] == "slices" and meta["source"] == "StepSource"
+    assert main(argv[:-4] + ["--live", "slices"]) == 1
+    assert "--live needs --count" in capsys.readouterr().err

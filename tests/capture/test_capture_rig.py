@@ -31,9 +31,14 @@ def test_kinematics_round_trip_over_the_whole_grid():
     axes, nudged = rig.axis_positions(dirs)
     back = rig.directions(axes)
     assert _same_direction(back[~nudged], dirs[~nudged]).all()
-    # nudged pairs keep the view and the light azimuth; only the light elevation moved
-    assert np.allclose(back[nudged][:, 2], dirs[nudged][:, 2])
-    assert (np.abs(back[nudged][:, 0] - dirs[nudged][:, 0]) > 0).all()
+    # nudged pairs are what the rig reaches for the nudged directions, not the nominal ones
+    assert _same_direction(back[nudged], rig.nudge(dirs[nudged])).all()
+    assert not _same_direction(back[nudged], dirs[nudged]).any()
+
+
+def _vec(t, p):
+    t, p = np.radians(t), np.radians(p)
+    return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1)
 
 
 def test_forbidden_zone_is_left_at_exactly_the_minimum_separation():
@@ -44,6 +49,16 @@ def test_forbidden_zone_is_left_at_exactly_the_minimum_separation():
     sep = separation_deg(axes[:, 1], axes[:, 2], axes[:, 3])
     assert np.allclose(sep[nudged], rig.min_separation_deg, atol=1e-6)
     assert sep[~nudged][0] == pytest.approx(15.0)
+    # the bisector of light and camera is kept (first-order error cancels by reciprocity)
+    moved = rig.nudge(dirs[nudged])
+    bis = _vec(dirs[nudged][:, 0], dirs[nudged][:, 1]) + _vec(dirs[nudged][:, 2], dirs[nudged][:, 3])
+    bis_new = _vec(moved[:, 0], moved[:, 1]) + _vec(moved[:, 2], moved[:, 3])
+    cos = (bis * bis_new).sum(1) / np.linalg.norm(bis, axis=1) / np.linalg.norm(bis_new, axis=1)
+    assert np.allclose(cos, 1.0)
+    # retro-reflection at 30 deg: both arms move by half the separation, symmetric in elevation
+    assert moved[0, [0, 2]] == pytest.approx([30 - 1.5, 30 + 1.5]) or moved[0, [0, 2]] == pytest.approx(
+        [31.5, 28.5]
+    )
     # the simultaneous-move model: retro-reflection of every grid pair is measurable
     all_axes, all_nudged = rig.axis_positions(grid_directions(reciprocal_positions()))
     assert (

@@ -5,6 +5,7 @@ run sample by sample and resume by replay."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from brdfval.capture.planner import make_plan
 from brdfval.capture.rig import Rig
 from brdfval.capture.run import connect, resume_capture, run_capture
 from brdfval.capture.simulator import Faults, GonioSimulator, builtin_material
-from brdfval.data.formats import read_brdf
+from brdfval.data.formats import read_brdf, read_pattern
 from brdfval.data.formats.pattern import SamplingPattern
 from brdfval.data.grid import reciprocal_positions
 from brdfval.data.lookup import evaluate
@@ -67,8 +68,8 @@ def test_noise_free_capture_is_exact_and_drift_corrected(fabric, tmp_path, drift
 
 
 def test_full_81x81_capture_reproduces_the_material_within_the_noise(fabric, tmp_path):
-    # exposure-only brackets (one light level) keep the 6,561 captures to two exchanges each
-    brackets = ((1.0, 0.256), (1.0, 0.064), (1.0, 0.016), (1.0, 0.004), (1.0, 0.001))
+    # three exposure-only brackets (one light level): two exchanges and a lean camera per capture
+    brackets = ((1.0, 0.064), (1.0, 0.016), (1.0, 0.004))
     plan = make_plan(RIG, kind="bonn", brackets=brackets, optimise=False)  # ordering: test_capture_planner
     assert plan.count == 6561
     with GonioSimulator(fabric, RIG, dialect="grbl", drift_per_hour=0.01, seed=2) as sim:
@@ -111,19 +112,30 @@ def _sparse_case(fabric, tmp_path, pattern):
     return psnr(fabric, result.table), psnr(fabric, offline), result
 
 
-@pytest.mark.parametrize("count", [466, pytest.param(1438, marks=pytest.mark.slow)])
-def test_uniform_capture_reconstructs_within_1db_of_offline(fabric, tmp_path, count):
-    from brdfval.sampling.uniform import uniform_pattern
+DATA = Path(__file__).parent / "data"
 
-    pattern = uniform_pattern(count)
+
+def test_adaptive_1438_capture_reconstructs_within_1db_of_offline(fabric, tmp_path):
+    """The Done-when's proposed1 test, with an adaptive pattern instead (proposed1's template library
+    needs all 150 database patterns). The pattern is Algorithm 1's for this material, stored as test
+    data (computing it takes about a minute); any fixed pattern makes the comparison valid."""
+    pattern = read_pattern(DATA / "adaptive_1438_m010_fabric03.json")
+    assert pattern.count == 1438 and pattern.method == "adaptive"
     captured, offline, result = _sparse_case(fabric, tmp_path, pattern)
-    assert result.summary["samples"] == count
+    assert result.summary["samples"] == 1438
     assert abs(captured - offline) < 1.0, (captured, offline)
 
 
 @pytest.mark.slow
-def test_adaptive_1438_capture_reconstructs_within_1db_of_offline(fabric, tmp_path):
-    # stands in for proposed1 (its template library needs every material's adaptive pattern)
+def test_uniform_1438_capture_reconstructs_within_1db_of_offline(fabric, tmp_path):
+    from brdfval.sampling.uniform import uniform_pattern
+
+    captured, offline, _ = _sparse_case(fabric, tmp_path, uniform_pattern(1438))
+    assert abs(captured - offline) < 1.0, (captured, offline)
+
+
+@pytest.mark.slow
+def test_freshly_computed_adaptive_pattern_capture(fabric, tmp_path):
     from brdfval.sampling.adaptive import adaptive_pattern
 
     captured, offline, _ = _sparse_case(fabric, tmp_path, adaptive_pattern(fabric, 1438))
