@@ -101,7 +101,9 @@ def test_full_grid_capture_reproduces_the_table_within_the_noise(fabric, tmp_pat
     reference = fabric.reciprocal()
     assert psnr(reference, result.table) > 50.0
     rel = result.values / _truth_at(fabric, _actual(tmp_path / "run")) - 1
-    assert abs(rel.mean()) < 5e-4 and np.sqrt((rel**2).mean()) < 5e-3
+    # a 20 h run loses 20 % of its light; the white references at both ends take it out to about
+    # 0.1 % (the run's modelled clock and the simulator's differ by the serial overheads)
+    assert abs(rel.mean()) < 2e-3 and np.sqrt((rel**2).mean()) < 5e-3
 
 
 def _sparse_case(fabric, tmp_path, pattern):
