@@ -170,6 +170,24 @@ def _global_pattern(db, count: int) -> SamplingPattern:
     return global_pattern(db, int(count))
 
 
+_Task = Callable[[dict[str, Any]], dict[str, Any]]
+
+
+def _one_blas_thread(fn: _Task) -> _Task:
+    """Run a task with one BLAS thread: the pool's processes are the parallelism (no oversubscription)."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(payload: dict[str, Any]) -> dict[str, Any]:
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1):
+            return fn(payload)
+
+    return wrapper
+
+
+@_one_blas_thread
 def _run_shared(payload: dict[str, Any]) -> dict[str, Any]:
     """One shared artefact: an adaptive pattern of one material, or the fixed patterns of a count."""
     t0 = time.perf_counter()
@@ -231,6 +249,7 @@ def _select_and_score(payload: dict[str, Any]) -> tuple[SamplingPattern, Any, fl
     return result.pattern, recon, seconds
 
 
+@_one_blas_thread
 def _run_task(payload: dict[str, Any]) -> dict[str, Any]:
     """One (method, count, material): select, reconstruct, score; writes the pattern and record."""
     from brdfval.experiments.metrics import psnr

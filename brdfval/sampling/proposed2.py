@@ -29,12 +29,14 @@ Reconstruction: thin-plate splines from the measured pattern (`brdfval.reconstru
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 
 from brdfval.data.grid import N_PHI, N_RECIPROCAL_SAMPLES, N_THETA, reciprocal_positions, reciprocal_sample_id
 from brdfval.data.table import luminance
 from brdfval.errors import BRDFValueError
-from brdfval.reconstruction import locate, reconstruct_subspace, subspaces
+from brdfval.reconstruction import locate, subspaces
+from brdfval.reconstruction.tps import node_kernel
 from brdfval.sampling.matching import match_distances
 from brdfval.sampling.measurement import Steps, make_result, rotate_positions, unique_positions
 from brdfval.sampling.templates import TemplateLibrary
@@ -56,7 +58,12 @@ def grid_positions() -> NDArray:
 
 
 class _ErrorCache:
-    """Per-material reconstruction error at every reciprocal sample, re-solved per stale subspace."""
+    """Per-material reconstruction error at every reciprocal sample, re-solved per stale subspace.
+
+    The spline system of a subspace depends only on which of its nodes are taken, not on the
+    material, so its kernel rows and LU factorisation are cached per subspace version and shared
+    by every material; a material's error in a subspace is then one solve and one product.
+    """
 
     def __init__(self, library: TemplateLibrary) -> None:
         self.library = library
@@ -64,11 +71,29 @@ class _ErrorCache:
         self.subs = subspaces()
         self.version = np.zeros(len(self.subs), dtype=np.int64)
         self.cache: dict[int, tuple[NDArray, NDArray]] = {}
+        self.systems: dict[int, tuple[int, NDArray, NDArray, tuple]] = {}
         self.taken = np.zeros(N_RECIPROCAL_SAMPLES, dtype=bool)
 
     def add(self, ids: NDArray) -> None:
         self.taken[ids] = True
         np.add.at(self.version, self.sub_of[ids], 1)
+
+    def _system(self, s: int) -> tuple[NDArray, NDArray, tuple]:
+        hit = self.systems.get(s)
+        if hit is not None and hit[0] == self.version[s]:
+            return hit[1], hit[2], hit[3]
+        sub = self.subs[s]
+        nodes = np.flatnonzero(self.taken[sub.sample_ids])
+        K, P = node_kernel(sub.kind)
+        rows = K[nodes]  # (n, m): contiguous row gather (K is symmetric)
+        n, p = len(nodes), P.shape[1]
+        A = np.zeros((n + p, n + p))
+        A[:n, :n] = rows[:, nodes]
+        A[:n, n:] = P[nodes]
+        A[n:, :n] = P[nodes].T
+        lu = scipy.linalg.lu_factor(A, check_finite=False)
+        self.systems[s] = (int(self.version[s]), nodes, rows, lu)
+        return nodes, rows, lu
 
     def errors(self, m: int) -> NDArray:
         err, stamp = self.cache.get(m, (None, None))
@@ -77,11 +102,18 @@ class _ErrorCache:
         for s in np.flatnonzero(stamp != self.version):
             sub = self.subs[s]
             truth = self.library.samples[m, sub.sample_ids]
-            nodes = np.flatnonzero(self.taken[sub.sample_ids])
-            if len(nodes) == 0:
-                e = np.mean(truth**2, axis=1)
+            if sub.kind == "point" or not self.taken[sub.sample_ids].any():
+                nodes = np.flatnonzero(self.taken[sub.sample_ids])
+                e = np.mean((truth - (truth[nodes].mean(axis=0) if len(nodes) else 0.0)) ** 2, axis=1)
+                e[nodes] = -1.0
             else:
-                recon = reconstruct_subspace(sub.kind, nodes, truth[nodes])
+                nodes, rows, lu = self._system(s)
+                n = len(nodes)
+                rhs = np.zeros((lu[0].shape[0], 3))
+                rhs[:n] = truth[nodes]
+                sol = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
+                _, P = node_kernel(sub.kind)
+                recon = rows.T @ sol[:n] + P @ sol[n:]
                 e = np.mean((recon - truth) ** 2, axis=1)
                 e[nodes] = -1.0
             err[sub.sample_ids] = e
@@ -136,14 +168,18 @@ def proposed2_steps(
     cache = _ErrorCache(library)
     cache.add(np.asarray(ids))
     history: list[str] = []
+    from threadpoolctl import ThreadpoolController
+
+    controller = ThreadpoolController()
     while len(ids) < count:
-        id_arr = np.asarray(ids)
-        m = match_distances(np.asarray(lum), library.luminance[:, id_arr], mask).best
-        history.append(library.names[m])
-        err = cache.errors(m).copy()
-        err[cache.taken] = -np.inf
-        k = min(batch, count - len(ids))
-        new = np.argpartition(-err, k - 1)[:k] if k > 1 else np.array([int(np.argmax(err))])
+        with controller.limit(limits=1):  # tiny solves: BLAS threads would only contend
+            id_arr = np.asarray(ids)
+            m = match_distances(np.asarray(lum), library.luminance[:, id_arr], mask).best
+            history.append(library.names[m])
+            err = cache.errors(m).copy()
+            err[cache.taken] = -np.inf
+            k = min(batch, count - len(ids))
+            new = np.argpartition(-err, k - 1)[:k] if k > 1 else np.array([int(np.argmax(err))])
         v = yield rotate_positions(_RP[new], shift)
         v = np.asarray(v, dtype=np.float64).reshape(-1, 3)
         ids.extend(int(i) for i in new)

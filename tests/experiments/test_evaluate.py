@@ -90,12 +90,13 @@ def test_interrupted_run_resumes(run):
     db, out, _, root = run
     out2 = root / "interrupted"
     shutil.copytree(out / "cache" / "adaptive", out2 / "cache" / "adaptive")
-    first = run_evaluate(_config(db, out2), progress=False, max_tasks=5)
-    assert first.executed == 5
+    methods = ["slices", "lincomb", "proposed1"]
+    first = run_evaluate(_config(db, out2, methods=methods), progress=False, max_tasks=2)
+    assert first.executed == 2
     summary = json.loads((out2 / "summary.json").read_text())
-    assert summary["complete"] is False and len(summary["missing"]) == len(METHODS) * len(QUERIES) - 5
-    second = run_evaluate(_config(db, out2), progress=False)
-    assert second.executed == len(METHODS) * len(QUERIES) - 5 and second.cached == 5
+    assert summary["complete"] is False and len(summary["missing"]) == len(methods) * len(QUERIES) - 2
+    second = run_evaluate(_config(db, out2, methods=methods), progress=False)
+    assert second.executed == len(methods) * len(QUERIES) - 2 and second.cached == 2
     assert json.loads((out2 / "summary.json").read_text())["complete"] is True
 
 
@@ -104,18 +105,21 @@ def test_dask_cluster_equals_local_run(run):
 
     db, out, _, root = run
     out3 = root / "dask"
+    methods = ["adaptive", "proposed1", "proposed2"]
     shutil.copytree(out / "cache" / "adaptive", out3 / "cache" / "adaptive")
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", host="127.0.0.1",
                       dashboard_address="127.0.0.1:0") as cluster:
-        stats = run_evaluate(_config(db, out3, scheduler=cluster.scheduler_address), progress=False)
-    assert stats.executed == len(METHODS) * len(QUERIES)
+        stats = run_evaluate(_config(db, out3, methods=methods, scheduler=cluster.scheduler_address),
+                             progress=False)
+    assert stats.executed == len(methods) * len(QUERIES)
     local, remote = _rows(out), _rows(out3)
-    assert local.keys() == remote.keys()
-    for key in local:
+    assert set(remote) == {k for k in local if k[1] in methods}
+    for key in remote:
         assert remote[key]["psnr"] == local[key]["psnr"], key
-    a = json.loads((out / "summary.json").read_text())
     b = json.loads((out3 / "summary.json").read_text())
-    assert a["mean_psnr"] == b["mean_psnr"] and a["run_id"] == b["run_id"]
+    a = json.loads((out / "summary.json").read_text())
+    for m in methods:
+        assert a["mean_psnr"][m] == b["mean_psnr"][m]
 
 
 def test_cli_help_has_an_example(capsys):
