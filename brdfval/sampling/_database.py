@@ -12,7 +12,7 @@ from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
 
-__all__ = ["database_truth", "database_names"]
+__all__ = ["database_truth", "database_names", "compress_columns"]
 
 
 def database_names(db: Any) -> list[str]:
@@ -42,3 +42,21 @@ def database_truth(db: Any, transform: Callable[[BRDFTable], BRDFTable] | None =
             table = transform(table)
         out[:, 3 * j : 3 * j + 3] = table.values[idx].T
     return out
+
+
+def compress_columns(y: NDArray, tolerance: float | None) -> NDArray:
+    """``Y V_r``: ``V_r`` the leading eigenvectors of ``Y^T Y`` keeping all but ``tolerance`` of the
+    energy of ``Y``. Any error ``||(R - I) Y||^2`` of a linear reconstruction ``R`` is the sum over
+    the orthogonal components, so only the smallest-energy terms are dropped (see `Algorithm1`).
+    None: ``Y`` unchanged.
+    """
+    if tolerance is None or y.shape[1] <= 3:
+        return np.ascontiguousarray(y, dtype=np.float64)
+    evals, evecs = np.linalg.eigh(y.T @ y)
+    evals, evecs = evals[::-1], evecs[:, ::-1]
+    total = float(evals.sum())
+    if total <= 0:
+        return np.zeros((y.shape[0], 1))
+    tail = total - np.cumsum(evals)
+    r = int(np.argmax(tail <= tolerance * total)) + 1
+    return np.ascontiguousarray(y @ evecs[:, :r])

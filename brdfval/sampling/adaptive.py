@@ -45,25 +45,12 @@ from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
 from brdfval.reconstruction.subspaces import _id_to_location, sample_values, subspaces
 from brdfval.reconstruction.tps import IncrementalSpline
+from brdfval.sampling._database import compress_columns
 
 __all__ = ["Algorithm1", "adaptive_pattern", "DEFAULT_PASSES"]
 
 #: Refinement passes (steps 6-7) by default; see benchmarks/RESULTS.md for the PSNR-vs-passes curve.
 DEFAULT_PASSES = 2
-
-
-def _compressed(y: NDArray, tolerance: float | None) -> NDArray:
-    """``Y V_r`` keeping all but ``tolerance`` of the energy of ``Y`` (see `Algorithm1`)."""
-    if tolerance is None or y.shape[1] <= 3:
-        return np.ascontiguousarray(y, dtype=np.float64)
-    evals, evecs = np.linalg.eigh(y.T @ y)
-    evals, evecs = evals[::-1], evecs[:, ::-1]
-    total = float(evals.sum())
-    if total <= 0:
-        return np.zeros((y.shape[0], 1))
-    tail = total - np.cumsum(evals)
-    r = int(np.argmax(tail <= tolerance * total)) + 1
-    return np.ascontiguousarray(y @ evecs[:, :r])
 
 
 class Algorithm1:
@@ -91,7 +78,7 @@ class Algorithm1:
         self.subspaces = subspaces()
         self.materials = truth.shape[1] / 3.0
         self.splines = [
-            IncrementalSpline(s.kind, _compressed(truth[s.sample_ids], compress), capacity=64)
+            IncrementalSpline(s.kind, compress_columns(truth[s.sample_ids], compress), capacity=64)
             for s in self.subspaces
         ]
         self.reserved: set[int] = set()

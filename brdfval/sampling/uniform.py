@@ -21,13 +21,15 @@ database (`lattice_spline`: on a regular lattice of the torus the periodic splin
 Fourier space, so a candidate costs a few FFTs; the 1-D subspaces are solved directly), then an
 exact dynamic programme over the sample count picks, for any required count, the resolutions of
 least total error summed over the materials. Without a database, the resolutions are those of
-equal sample density (the same programme minimising ``sum m_s^2 / c_s``).
+about equal density and square cells: the same programme minimises the proxy
+``sum_s m_s (h_i^2 + h_v^2)``, ``h = 48 / r`` the spacing of the matrix (``h^2`` for 1-D subspaces).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -38,7 +40,7 @@ from brdfval.data.grid import N_PHI, N_RECIPROCAL_SAMPLES
 from brdfval.errors import BRDFValueError
 from brdfval.reconstruction.subspaces import Subspace, subspaces
 from brdfval.reconstruction.tps import node_coordinates, node_kernel, solve_spline, torus_kernel_2d
-from brdfval.sampling._database import database_names, database_truth
+from brdfval.sampling._database import compress_columns, database_names, database_truth
 
 __all__ = [
     "uniform_pattern",
@@ -83,6 +85,29 @@ def subspace_matrix_nodes(sub: Subspace, resolution: tuple[int, ...]) -> NDArray
     return pi * N_PHI + pv
 
 
+def _lattice_spectrum(image: NDArray, r_i: int, r_v: int) -> NDArray:
+    si, sv = N_PHI // r_i, N_PHI // r_v
+    if si * r_i != N_PHI or sv * r_v != N_PHI:
+        raise ValueError(f"lattice resolutions must divide {N_PHI}, got {r_i} x {r_v}")
+    y = image[::si, ::sv]
+    c = y.mean(axis=(0, 1))
+    out = np.zeros(image.shape, dtype=complex)
+    if r_i * r_v > 1:
+        g_hat = _kernel_spectrum()
+        alias = g_hat.reshape(si, r_i, sv, r_v).sum(axis=(0, 2))
+        alias[0, 0] = 1.0
+        omega = np.fft.fft2(y - c, axes=(0, 1)) / alias[..., None] * (N_PHI * N_PHI / (r_i * r_v))
+        omega[0, 0] = 0.0
+        out = g_hat[..., None] * np.tile(omega, (si, sv, 1))
+    out[0, 0] = N_PHI * N_PHI * c
+    return out
+
+
+@lru_cache(maxsize=1)
+def _kernel_spectrum() -> NDArray:
+    return np.real(np.fft.fft2(torus_kernel_2d()))
+
+
 def lattice_spline(image: NDArray, r_i: int, r_v: int) -> NDArray:
     """Periodic thin-plate spline through ``image`` sampled on the regular ``r_i x r_v`` lattice.
 
@@ -93,20 +118,7 @@ def lattice_spline(image: NDArray, r_i: int, r_v: int) -> NDArray:
     ``48^2 / (r_i r_v) * DFT_r(y - mean y) / A`` and the spline ``mean y + IDFT(G^ * tiled weights)``:
     exactly what the bordered solve gives, in ``O(m log m)`` per candidate.
     """
-    si, sv = N_PHI // r_i, N_PHI // r_v
-    if si * r_i != N_PHI or sv * r_v != N_PHI:
-        raise ValueError(f"lattice resolutions must divide {N_PHI}, got {r_i} x {r_v}")
-    y = image[::si, ::sv]
-    c = y.mean(axis=(0, 1), keepdims=True)
-    if r_i * r_v == 1:
-        return np.broadcast_to(c, image.shape).copy()
-    g_hat = np.real(np.fft.fft2(torus_kernel_2d()))
-    alias = g_hat.reshape(si, r_i, sv, r_v).sum(axis=(0, 2))
-    alias[0, 0] = 1.0
-    omega = np.fft.fft2(y - c, axes=(0, 1)) / alias[..., None] * (N_PHI * N_PHI / (r_i * r_v))
-    omega[0, 0] = 0.0
-    spectrum = g_hat[..., None] * np.tile(omega, (si, sv, 1))
-    return np.real(np.fft.ifft2(spectrum, axes=(0, 1))) + c
+    return np.real(np.fft.ifft2(_lattice_spectrum(image, r_i, r_v), axes=(0, 1)))
 
 
 def _candidates(sub: Subspace, max_count: int) -> list[tuple[int, ...]]:
@@ -171,20 +183,23 @@ def tune_uniform(db: Any | None = None, max_count: int = 2007, progress: bool = 
             opts = []
             for r in cs:
                 c = len(subspace_matrix_nodes(s, r))
-                opts.append((r, c, s.size**2 / c))
+                spacing = (N_PHI / np.asarray(r, dtype=float)) ** 2
+                proxy = s.size * (2 * spacing[0] if s.kind == "diagonal" else spacing.sum())
+                opts.append((r, c, 0.0 if s.kind == "point" else float(proxy)))
             options.append(opts)
         return UniformTuning(options, "equal density")
     truth = database_truth(db)
     options: list[list] = [[] for _ in subs]
     bar = tqdm(total=sum(len(c) for c in cands), desc="uniform tuning", unit="matrix", disable=not progress)
     for s, cs in zip(subs, cands, strict=True):
-        y = truth[s.sample_ids]
+        y = compress_columns(truth[s.sample_ids], 1e-12)  # exact sums of errors, fewer columns
         if s.kind in ("full", "diagonal"):
             image = np.zeros((N_PHI, N_PHI, y.shape[1]))
             x = node_coordinates(s.kind)
             if s.kind == "diagonal":  # symmetric: the lower triangle mirrors the upper one
                 image[x[:, 1], x[:, 0]] = y
             image[x[:, 0], x[:, 1]] = y
+            image_hat = np.fft.fft2(image, axes=(0, 1))
         for r in cs:
             nodes = subspace_matrix_nodes(s, r)
             if s.kind == "point":
@@ -194,6 +209,9 @@ def tune_uniform(db: Any | None = None, max_count: int = 2007, progress: bool = 
                 w, c = solve_spline(K[np.ix_(nodes, nodes)], P[nodes], y[nodes])
                 diff = K[:, nodes] @ w + P @ c - y
                 err = float(np.einsum("ij,ij->", diff, diff)) / 3.0
+            elif s.kind == "full":  # every node of the image counts: Parseval, no inverse FFT
+                diff = _lattice_spectrum(image, r[0], r[-1]) - image_hat
+                err = float(np.sum(diff.real**2 + diff.imag**2)) / (N_PHI * N_PHI) / 3.0
             else:
                 recon = lattice_spline(image, r[0], r[-1])
                 diff = recon[x[:, 0], x[:, 1]] - y
