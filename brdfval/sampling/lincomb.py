@@ -10,8 +10,10 @@ reciprocal sample ``j`` (aligned luminance of every basis material, each materia
 unit RMS). Samples are added greedily, each time the one that most increases
 ``log det(eps I + sum_selected c c^T)`` (a D-optimal design: the one with the largest leverage
 ``c_j^T M^-1 c_j``), which keeps the smallest singular values of the restricted matrix away
-from zero. ``M^-1`` and all leverages are updated by Sherman-Morrison after every pick, so a pick
-costs one pass over the matrix (``O(N n_s)``). The 48 alignment samples are taken first (Section
+from zero. ``M^-1`` is updated by Sherman-Morrison after every pick. Each iteration refreshes all
+leverages with one product over the whole matrix and then takes ``batch`` (64) samples by exact
+greedy steps within the ``8 * batch`` best candidates (about 33 iterations at 2007 samples, as
+many as the paper's search). The 48 alignment samples are taken first (Section
 8: lin.comb. allocates them for alignment as the template methods do). The paper's search took
 a day for 33 iterations of its optimisation; see ``benchmarks/bench_methods.py``.
 
@@ -45,7 +47,8 @@ _RP = reciprocal_positions()
 RIDGE_GRID = np.logspace(-9, 0, 19)
 
 
-def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), eps: float = 1e-6) -> NDArray:
+def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), eps: float = 1e-6,
+                       batch: int = 64) -> NDArray:
     """Greedy D-optimal choice of ``count`` columns of ``matrix`` (see the module docstring).
 
     Parameters
@@ -58,6 +61,8 @@ def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), e
         Ids taken first, unconditionally.
     eps
         Ridge of the information matrix, relative to its mean diagonal.
+    batch
+        Samples picked per iteration (2007 samples take 32 iterations with the default).
 
     Returns
     -------
@@ -73,27 +78,39 @@ def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), e
         raise BRDFValueError(f"cannot choose {count} of {n} samples with {len(initial)} fixed ones")
     scale = float(np.mean(np.sum(X**2, axis=0))) or 1.0
     minv = np.eye(n_mat) / (eps * scale)
-    lev = np.sum(X**2, axis=0) / (eps * scale)
     chosen = np.zeros(n, dtype=bool)
     order: list[int] = []
+    version = 0
 
     def take(j: int) -> None:
-        nonlocal minv, lev
+        nonlocal minv, version
         c = X[:, j]
         u = minv @ c
-        denom = 1.0 + float(c @ u)
-        minv -= np.outer(u, u) / denom
-        proj = u @ X
-        lev -= proj**2 / denom
+        minv -= np.outer(u, u) / (1.0 + float(c @ u))
         chosen[j] = True
         order.append(j)
+        version += 1
 
     for j in initial:
         if not chosen[j]:
             take(j)
+    # iterations: refresh every leverage (one product with the whole matrix), then pick the next
+    # ``batch`` samples by exact sequential greedy steps within the best ``8 * batch`` candidates
     while len(order) < count:
-        score = np.where(chosen, -np.inf, lev)
-        take(int(np.argmax(score)))
+        lev = np.einsum("ij,ij->j", X, minv @ X)
+        lev[chosen] = -np.inf
+        b = min(int(batch), count - len(order))
+        pool_size = min(8 * b, int((~chosen).sum()))
+        pool = np.argpartition(-lev, pool_size - 1)[:pool_size]
+        Xp, levp = X[:, pool], lev[pool]
+        for _ in range(b):
+            k = int(np.argmax(levp))
+            c = Xp[:, k]
+            u = minv @ c
+            d = 1.0 + float(c @ u)
+            levp = levp - (u @ Xp) ** 2 / d
+            levp[k] = -np.inf
+            take(int(pool[k]))
     return np.asarray(order, dtype=np.int64)
 
 
