@@ -405,6 +405,10 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
                 elif method in ("uniform", "global"):
                     t["shared_path"] = fixed_paths[method, c]
                 tasks.append(t)
+    # material by material, every method at a count before the next: an interrupted run leaves
+    # complete comparisons for the materials it reached
+    rank = {m: k for k, m in enumerate(methods)}
+    tasks.sort(key=lambda t: (counts.index(t["count"]), materials.index(t["material"]), rank[t["method"]]))
     identity = {"methods": methods, "counts": counts, "materials": materials, "db": digest,
                 "parameters": {m: config.method_params(m) for m in methods}}
     info = {"db_path": db_path, "digest": digest, "n_db": len(db.names), "methods": methods,

@@ -32,6 +32,8 @@ Reconstruction: thin-plate splines from the measured pattern (`brdfval.reconstru
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -65,6 +67,11 @@ N_MATCHING = 42
 
 def matching_slice_positions() -> NDArray:
     """The 42 matching samples in the aligned frame, ``(42, 4)`` (see the module docstring)."""
+    return _matching_slice_positions().copy()
+
+
+@lru_cache(maxsize=1)
+def _matching_slice_positions() -> NDArray:
     from brdfval.preprocessing.alignment import alignment_slice_positions
 
     t = MATCHING_THETA_INDEX
