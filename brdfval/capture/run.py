@@ -194,7 +194,11 @@ class _Runner:
         self.inst.motion.recoveries.clear()
         return readback
 
-    def _frames(self, roi: str, lit: bool = True) -> tuple[list, list]:
+    #: Frames averaged per bracket in the dark and white references: their noise is common to every
+    #: sample (a bias, not noise), so they are measured longer than a sample.
+    reference_frames = 16
+
+    def _frames(self, roi: str, lit: bool = True, repeats: int = 1) -> tuple[list, list]:
         cam = self.inst.camera
         means, sats = [None] * len(self.plan.brackets), [None] * len(self.plan.brackets)
         order = list(range(len(self.plan.brackets)))
@@ -205,10 +209,10 @@ class _Runner:
             if lit:
                 self.inst.light.set_intensity(intensity)
             cam.set_exposure(exposure)
-            m, s = roi_stats(cam.capture(), cam.rois[roi], cam.full_scale)
-            means[b] = [float(x) for x in m]
-            sats[b] = [float(x) for x in s]
-            self.t_model += exposure + self.rig.readout_s
+            stats = [roi_stats(cam.capture(), cam.rois[roi], cam.full_scale) for _ in range(repeats)]
+            means[b] = [float(x) for x in np.mean([m for m, _ in stats], axis=0)]
+            sats[b] = [float(x) for x in np.max([s for _, s in stats], axis=0)]
+            self.t_model += repeats * (exposure + self.rig.readout_s)
         return means, sats
 
     def references(self, stage: str) -> None:
@@ -217,7 +221,7 @@ class _Runner:
         target, _ = self.rig.axis_positions([self.plan.white_geometry])
         readback = self._move(self.rig.quantise(target[0]))
         light.off()
-        means, sats = self._frames("sample", lit=False)
+        means, sats = self._frames("sample", lit=False, repeats=self.reference_frames)
         self.journal.append(
             {
                 "type": "dark",
@@ -229,7 +233,7 @@ class _Runner:
             }
         )
         light.on()
-        means, sats = self._frames("white")
+        means, sats = self._frames("white", repeats=self.reference_frames)
         self.journal.append(
             {
                 "type": "white",

@@ -224,6 +224,8 @@ class GonioSimulator:
         self.commands = 0
         self.counts = {k: 0 for k in FAULT_KINDS}
         self._fired: set[tuple[str, int]] = set()
+        self._last_setting: tuple | None = None
+        self._repeat = 0
         self.connected = True
         self._cache: dict[tuple, NDArray] = {}
         self._master: int | None = None
@@ -398,8 +400,11 @@ class GonioSimulator:
         return self.start_deg + f * (self.target_deg - self.start_deg)
 
     def _end_time(self) -> float:
+        """End of the current motion: each moving axis's profile plus the rig's settling time (the
+        axes report busy until they are in position, as closed-loop stages do)."""
         d = np.abs(self.target_deg - self.start_deg)
-        return float(np.max(self.t0 + travel_time(d, self.speed, self.accel)))
+        t = travel_time(d, self.speed, self.accel)
+        return float(np.max(self.t0 + np.where(d > 0, t + self.rig.settle_s, 0.0)))
 
     def busy(self) -> bool:
         return bool(self.stalled.any()) or self.clock.now < self._end_time() - 1e-12
@@ -635,7 +640,12 @@ class GonioSimulator:
         radiance = self._cache[key]
         drift = 1.0 - self.drift_per_hour * t / 3600.0
         signal = self.gain * level * drift * exposure * radiance  # (2, 3)
-        seed = zlib.crc32(repr((steps, round(level, 6), round(exposure, 9))).encode())
+        # consecutive frames of one setting (an averaged reference) get fresh noise; the k-th frame
+        # of a setting always reads the same, so a resumed run sees what an uninterrupted one saw
+        setting = (steps, round(level, 6), round(exposure, 9))
+        self._repeat = self._repeat + 1 if setting == self._last_setting else 0
+        self._last_setting = setting
+        seed = zlib.crc32(repr((*setting, self._repeat)).encode())
         rng = np.random.default_rng([self.seed, seed])
         mean = self.dark_level + self.dark_current * exposure + signal
         sigma = np.sqrt(self.read_noise**2 + np.maximum(signal, 0) / self.full_well)
