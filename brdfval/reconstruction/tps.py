@@ -46,6 +46,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+import scipy.fft
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
@@ -67,7 +68,7 @@ _ALIASES = 6
 
 #: Above this many samples, `IncrementalSpline` evaluates a 2-D subspace by FFT convolution
 #: (cost independent of the sample count) instead of a product with the kernel rows.
-FFT_THRESHOLD = 32
+FFT_THRESHOLD = 64
 
 
 @lru_cache(maxsize=4)
@@ -237,7 +238,9 @@ class IncrementalSpline:
     Holds the inverse of the bordered system ``M = [[0, 1^T], [1, K_SS]]`` (index 0 is the
     constant), the kernel rows ``K[S, :]`` of the current samples, and the reconstruction at all
     ``m`` nodes for all ``C`` columns of ``truth``. Adding a node borders ``M^{-1}`` (Schur
-    complement), removing one downdates it (``B11 - b b^T / beta``); both ``O(n^2)``. The
+    complement), removing one downdates it (``B11 - b b^T / beta``); both ``O(n^2)``. The solution
+    ``[c; w]`` is updated alongside in ``O(n C)`` (bordering: ``e = (f(x_new) - y_new) / s``;
+    removal: the leave-one-out formula ``x' = x - B[:, j] x_j / B_jj``). The
     reconstruction is ``K[:, S] w`` (``O(n m C)``) for few samples and, above `FFT_THRESHOLD`, the
     circular convolution of the kernel with the weight image by FFT (``O(m log m C)``). The
     inverse is recomputed from scratch every ``refresh`` updates to keep rounding from drifting.
@@ -265,6 +268,7 @@ class IncrementalSpline:
         self._rows = np.empty((cap, self.m))
         self._nodes = np.empty(cap, dtype=np.int64)
         self._inv = np.empty((cap + 1, cap + 1))
+        self._coef = np.zeros((cap + 1, self.C))  # [c; w], kept equal to inv @ [0; y]
         self.n = 0
         self.sampled = np.zeros(self.m, dtype=bool)
         self.refresh = int(refresh)
@@ -291,10 +295,11 @@ class IncrementalSpline:
     def _grow(self) -> None:
         cap = 2 * len(self._nodes)
         rows, nodes = np.empty((cap, self.m)), np.empty(cap, dtype=np.int64)
-        inv = np.empty((cap + 1, cap + 1))
+        inv, coef = np.empty((cap + 1, cap + 1)), np.zeros((cap + 1, self.C))
         rows[: self.n], nodes[: self.n] = self._rows[: self.n], self._nodes[: self.n]
         inv[: self.n + 1, : self.n + 1] = self._inv[: self.n + 1, : self.n + 1]
-        self._rows, self._nodes, self._inv = rows, nodes, inv
+        coef[: self.n + 1] = self._coef[: self.n + 1]
+        self._rows, self._nodes, self._inv, self._coef = rows, nodes, inv, coef
 
     def _reinvert(self) -> None:
         n = self.n
@@ -302,25 +307,31 @@ class IncrementalSpline:
         M[0, 1:] = M[1:, 0] = 1.0
         M[1:, 1:] = self._rows[:n][:, self._nodes[:n]]
         self._inv[: n + 1, : n + 1] = np.linalg.inv(M)
+        self._coef[1 : n + 1] = self.truth[self._nodes[:n]]
+        self._coef[0] = 0.0
+        self._coef[: n + 1] = self._inv[: n + 1, : n + 1] @ self._coef[: n + 1]
         self._updates = 0
 
-    def _update(self) -> None:
+    def _kernel_sum(self, v: NDArray, count: int) -> NDArray:
+        """``sum_{j < count} v_j K(x, x_j)`` over the first ``count`` slots, at every node: ``(m,)``
+        or ``(m, C)`` for ``v`` of shape ``(count,)`` or ``(count, C)``."""
+        if self._fft is not None and count > FFT_THRESHOLD:
+            return self._convolve(v, count)
+        return self._rows[:count].T @ v
+
+    def _full_recon(self) -> None:
+        n = self.n
+        if n == 0:
+            self.recon = np.zeros_like(self.truth, dtype=np.float64)
+        else:
+            self.recon = self._kernel_sum(self._coef[1 : n + 1], n) + self._coef[0]
+
+    def _finish(self) -> None:
         n = self.n
         self._updates += 1
         if self._updates >= self.refresh:
             self._reinvert()
-        if n == 0:
-            self.recon[:] = 0.0
-        else:
-            y = self.truth[self._nodes[:n]]
-            inv = self._inv[: n + 1, : n + 1]
-            w = inv[1:, 1:] @ y
-            c = inv[0, 1:] @ y
-            if self._fft is not None and n > FFT_THRESHOLD:
-                self.recon = self._convolve(w)
-            else:
-                self.recon = self._rows[:n].T @ w
-            self.recon += c
+            self._full_recon()
         diff = self.recon - self.truth
         err = np.einsum("ij,ij->i", diff, diff)
         err *= 1.0 / 3.0
@@ -328,20 +339,21 @@ class IncrementalSpline:
         self.node_error = err
         self.sse = float(err.sum())
 
-    def _convolve(self, w: NDArray) -> NDArray:
-        """``sum_j w_j G(x - x_j)`` at every node as a circular convolution (FFT), ``(m, C)``."""
+    def _convolve(self, w: NDArray, count: int) -> NDArray:
+        """``sum_j w_j G(x - x_j)`` at every node as a circular convolution (FFT)."""
         g_hat, a, b, mirror = self._fft
-        nodes = self._nodes[: self.n]
-        image = np.zeros((self.C, N_PHI, N_PHI))
-        image[:, a[nodes], b[nodes]] = w.T
+        nodes = self._nodes[:count]
+        wt = w.T
+        image = np.zeros(wt.shape[:-1] + (N_PHI, N_PHI))
+        image[..., a[nodes], b[nodes]] = wt
         if mirror:  # each sample also stands at its mirror image (diagonal nodes: twice)
-            image[:, b[nodes], a[nodes]] += w.T
-        out = np.fft.irfft2(np.fft.rfft2(image) * g_hat, s=(N_PHI, N_PHI))
-        return out[:, a, b].T
+            image[..., b[nodes], a[nodes]] += wt
+        out = scipy.fft.irfft2(scipy.fft.rfft2(image) * g_hat, s=(N_PHI, N_PHI))
+        return out[..., a, b].T
 
     # --- updates -----------------------------------------------------------------------------
     def add(self, node: int) -> None:
-        """Add a sample at ``node`` and update the reconstruction."""
+        """Add a sample at ``node`` and update the reconstruction (rank-1 in the columns)."""
         node = int(node)
         if self.sampled[node]:
             raise ValueError(f"node {node} already holds a sample")
@@ -349,28 +361,39 @@ class IncrementalSpline:
         if n == len(self._nodes):
             self._grow()
         row = self.K[node]
+        y = self.truth[node]
         if n == 0:
             d = row[node]
             self._inv[:2, :2] = [[-d, 1.0], [1.0, 0.0]]
+            self._coef[0], self._coef[1] = y, 0.0
+            self.recon = np.broadcast_to(y, self.truth.shape).astype(np.float64)
         else:
             inv = self._inv[: n + 1, : n + 1]
+            coef = self._coef[: n + 1]
             b = np.empty(n + 1)
             b[0] = 1.0
             b[1:] = row[self._nodes[:n]]
             u = inv @ b
             s = row[node] - b @ u
+            # bordered inverse and solution: e = (f(x_new) - y_new) / s; the interpolant changes
+            # by -h e with h(x) = K(x, x_new) - u_0 - sum_j u_j K(x, x_j) (one kernel sum)
+            e = (b @ coef - y) / s
+            h = row - u[0] - self._kernel_sum(u[1:], n)
+            coef += np.outer(u, e)
+            self._coef[n + 1] = -e
             inv += np.outer(u, u / s)
             self._inv[: n + 1, n + 1] = -u / s
             self._inv[n + 1, : n + 1] = -u / s
             self._inv[n + 1, n + 1] = 1.0 / s
+            self.recon -= np.outer(h, e)
         self._rows[n] = row
         self._nodes[n] = node
         self.sampled[node] = True
         self.n = n + 1
-        self._update()
+        self._finish()
 
     def remove(self, node: int) -> None:
-        """Remove the sample at ``node`` and update the reconstruction."""
+        """Remove the sample at ``node`` and update the reconstruction (rank-1 in the columns)."""
         node = int(node)
         if not self.sampled[node]:
             raise ValueError(f"node {node} holds no sample")
@@ -383,10 +406,19 @@ class IncrementalSpline:
             a, b = j + 1, last + 1
             self._inv[[a, b], : n + 1] = self._inv[[b, a], : n + 1]
             self._inv[: n + 1, [a, b]] = self._inv[: n + 1, [b, a]]
+            self._coef[[a, b]] = self._coef[[b, a]]
         if n > 1:
             B = self._inv[: n + 1, : n + 1]
-            col = B[:n, n].copy()
-            B[:n, :n] -= np.outer(col, col / B[n, n])
+            v = B[:, n] / B[n, n]  # v[n] = 1
+            # leave-one-out: x' = x - v x_last; the interpolant changes by -q x_last with
+            # q(x) = v_0 + sum_j v_j K(x, x_j) over all current slots (one kernel sum)
+            c_last = self._coef[n].copy()
+            q = v[0] + self._kernel_sum(v[1:], n)
+            self.recon -= np.outer(q, c_last)
+            self._coef[:n] -= np.outer(v[:n], c_last)
+            B[:n, :n] -= np.outer(B[:n, n], v[:n])
+        else:
+            self.recon = np.zeros_like(self.truth, dtype=np.float64)
         self.sampled[node] = False
         self.n = n - 1
-        self._update()
+        self._finish()
