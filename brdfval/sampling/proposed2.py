@@ -105,7 +105,7 @@ class _ErrorCache:
             if sub.kind == "point" or not self.taken[sub.sample_ids].any():
                 nodes = np.flatnonzero(self.taken[sub.sample_ids])
                 e = np.mean((truth - (truth[nodes].mean(axis=0) if len(nodes) else 0.0)) ** 2, axis=1)
-                e[nodes] = -1.0
+                e[nodes] = -np.inf
             else:
                 nodes, rows, lu = self._system(s)
                 n = len(nodes)
@@ -115,11 +115,37 @@ class _ErrorCache:
                 _, P = node_kernel(sub.kind)
                 recon = rows.T @ sol[:n] + P @ sol[n:]
                 e = np.mean((recon - truth) ** 2, axis=1)
-                e[nodes] = -1.0
+                e[nodes] = -np.inf
             err[sub.sample_ids] = e
             stamp[s] = self.version[s]
         self.cache[m] = (err, stamp)
         return err
+
+
+class _Matcher:
+    """`brdfval.sampling.matching.match_distances` on a growing sample set, without re-gathering.
+
+    The candidates' luminance at the samples taken so far is kept in a preallocated column-major
+    array and the regression sums are updated as samples arrive; each query is then one pass for
+    the L1 residuals.
+    """
+
+    def __init__(self, library: TemplateLibrary, capacity: int, mask: NDArray) -> None:
+        self.lum_t = np.ascontiguousarray(library.luminance.T)  # (29161, N): contiguous rows per sample
+        self.D = np.empty((library.luminance.shape[0], int(capacity)), order="F")
+        self.u = np.empty(int(capacity))
+        self.n = 0
+        self.mask = mask
+
+    def add(self, ids: NDArray, lum: NDArray) -> None:
+        k = len(ids)
+        self.D[:, self.n:self.n + k] = self.lum_t[ids].T
+        self.u[self.n:self.n + k] = lum
+        self.n += k
+
+    def best(self) -> int:
+
+        return match_distances(self.u[: self.n], self.D[:, : self.n], self.mask).best
 
 
 def proposed2_steps(
@@ -171,21 +197,23 @@ def proposed2_steps(
     from threadpoolctl import ThreadpoolController
 
     controller = ThreadpoolController()
+    matcher = _Matcher(library, count, mask)
+    matcher.add(np.asarray(ids), np.asarray(lum))
     while len(ids) < count:
         with controller.limit(limits=1):  # tiny solves: BLAS threads would only contend
-            id_arr = np.asarray(ids)
-            m = match_distances(np.asarray(lum), library.luminance[:, id_arr], mask).best
+            m = matcher.best()
             history.append(library.names[m])
-            err = cache.errors(m).copy()
-            err[cache.taken] = -np.inf
+            err = cache.errors(m)  # taken samples hold -inf
             k = min(batch, count - len(ids))
             new = np.argpartition(-err, k - 1)[:k] if k > 1 else np.array([int(np.argmax(err))])
         v = yield rotate_positions(_RP[new], shift)
         v = np.asarray(v, dtype=np.float64).reshape(-1, 3)
         ids.extend(int(i) for i in new)
         vals.append(v)
-        lum.extend(luminance(v, axis=1))
+        lv = luminance(v, axis=1)
+        lum.extend(lv)
         cache.add(new)
+        matcher.add(new, lv)
     positions_al = _RP[np.asarray(ids)]
     final = history[-1] if history else None
     switches = int(sum(a != b for a, b in zip(history, history[1:], strict=False)))
