@@ -190,3 +190,30 @@ def test_live_method_drives_the_run_and_resumes_by_replay(fabric, tmp_path):
     a, b = np.lexsort(whole.directions.T), np.lexsort(resumed.directions.T)
     assert np.array_equal(whole.directions[a], resumed.directions[b])
     assert np.allclose(whole.values[a], resumed.values[b], rtol=1e-12)
+
+
+def test_live_proposed2_chooses_each_sample_from_the_values_measured_so_far(fabric, tmp_path):
+    from brdfval.data.database.catalogue import material_names
+    from brdfval.data.database.synth import synthesize_material
+    from brdfval.sampling.measurement import StepSource, TableMeasurer, run_steps
+    from brdfval.sampling.proposed2 import proposed2_steps
+    from brdfval.sampling.templates import TemplateLibrary
+
+    names = [n for n in material_names() if n != fabric.name][::30]  # a small library, query left out
+    library = TemplateLibrary.from_tables(synthesize_material(n) for n in names)
+    count = 300
+    source = StepSource(proposed2_steps(library, count))
+    with GonioSimulator(fabric, RIG, seed=3) as sim:
+        result = run_capture(
+            _random_plan(1), connect(sim.url, RIG), tmp_path / "run", source=source, durable=False
+        )
+    records = [json.loads(x) for x in (tmp_path / "run" / "journal.jsonl").read_text().splitlines()]
+    samples = [r for r in records if r["type"] == "sample"]
+    assert len(samples) == count and all("fed" in r for r in samples)
+    from brdfval.data.grid import canonical_positions
+
+    measured = {tuple(p) for p in canonical_positions(np.array([r["grid"] for r in samples]))}
+    assert measured == {tuple(p) for p in source.result.pattern.positions}
+    offline = run_steps(proposed2_steps(library, count), TableMeasurer(fabric)).pattern
+    reference = reconstruct(offline.positions, fabric.at(offline.positions))
+    assert abs(psnr(fabric, result.table) - psnr(fabric, reference)) < 1.0
