@@ -173,7 +173,17 @@ class RunResult:
 
 
 class _Runner:
-    def __init__(self, plan: CapturePlan, instrument: Instrument, journal: Journal, progress: bool) -> None:
+    """One segment of a run (a start or a resume) on a connected instrument."""
+
+    def __init__(
+        self,
+        plan: CapturePlan,
+        instrument: Instrument,
+        journal: Journal,
+        progress: bool,
+        white_reflectance: float = 0.99,
+    ) -> None:
+        self.white_reflectance = float(white_reflectance)
         self.plan, self.inst, self.journal, self.progress = plan, instrument, journal, progress
         self.rig = plan.rig
         samples = journal.of_type("sample")
@@ -253,11 +263,9 @@ class _Runner:
                 self.journal.of_type("dark"),
                 self.journal.of_type("white"),
                 self.plan.brackets,
-                self.plan_white_reflectance,
+                self.white_reflectance,
             )
         return self.calibration
-
-    plan_white_reflectance = 0.99
 
     def capture(
         self, direction: NDArray, grid: NDArray, target: NDArray, nudged: bool, feed: bool
@@ -450,8 +458,7 @@ def _execute(
     journal = Journal(run_dir / JOURNAL_NAME, durable=durable)
     t0 = time.monotonic()
     try:
-        runner = _Runner(plan, instrument, journal, progress)
-        runner.plan_white_reflectance = white_reflectance
+        runner = _Runner(plan, instrument, journal, progress, white_reflectance)
         try:
             runner.run(source or FixedPattern(plan))
         except (InstrumentError, BRDFValError, KeyboardInterrupt) as exc:
