@@ -42,6 +42,8 @@ __all__ = [
     "read_plan",
     "write_plan",
     "PLAN_FORMAT",
+    "WHITE_GEOMETRY",
+    "sample_key",
 ]
 
 PLAN_FORMAT = "brdfval-capture-plan"
