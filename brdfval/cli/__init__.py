@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="brdfval",
         description="Measure, sparsely sample, reconstruct, render and validate anisotropic BRDFs.",
-        epilog="example:\n  brdfval db synth && brdfval info ~/.cache/brdfval/db/m001_fabric01.bin",
+        epilog="examples:\n  brdfval main\n  brdfval db synth && brdfval show m076_fabric111 --out fabric111.png",
         formatter_class=_Formatter,
     )
     parser.add_argument("--version", action="version", version=f"brdfval {__version__}")
