@@ -38,6 +38,7 @@ def main() -> None:
     tables = [synthesize_material(i) for i in SUBSET]
     for kind in ("line", "diagonal", "full"):
         node_kernel(kind)  # built once per process (cached), not part of a run
+    adaptive_pattern(tables[0], 100, passes=1)  # warm-up: imports, FFT plans
 
     times, cpu = [], []
     for t in tables:
@@ -45,6 +46,7 @@ def main() -> None:
         adaptive_pattern(t, args.count, passes=DEFAULT_PASSES)
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
+        print(f"  {t.name:<18} wall {times[-1]:6.2f} s  CPU {cpu[-1]:5.2f} s", flush=True)
     print(f"adaptive, {args.count} samples, {DEFAULT_PASSES} passes (default), one thread, "
           f"{len(tables)} materials; load average {os.getloadavg()[0]:.1f}:")
     print(f"  wall time per BRDF: median {np.median(times):.2f} s, max {np.max(times):.2f} s")

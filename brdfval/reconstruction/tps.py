@@ -257,7 +257,7 @@ class IncrementalSpline:
         Updates between exact re-inversions.
     """
 
-    def __init__(self, kind: str, truth: NDArray, capacity: int = 256, refresh: int = 64) -> None:
+    def __init__(self, kind: str, truth: NDArray, capacity: int = 256, refresh: int = 256) -> None:
         self.kind = kind
         self.K, _ = node_kernel(kind)
         self.truth = np.asarray(truth)
