@@ -209,16 +209,21 @@ def compose_budget(initial: ArrayLike, pattern: ArrayLike, count: int) -> NDArra
     pat = pat[~np.isin(reciprocal_sample_id(pat), reciprocal_sample_id(init))]
     drop = len(init) + len(pat) - count
     if drop > 0:
-        # distance of every pattern sample to its nearest initial sample, twins considered
+        # distance of every pattern sample to its nearest initial sample, twins considered:
+        # elevation-pair distance first; azimuthal distance only within the same elevation pair
         forms = [init, init[:, [2, 3, 0, 1]]]
         best = np.full(len(pat), np.inf)
         for f in forms:
             elev = np.abs(pat[:, None, 0] - f[None, :, 0]) + np.abs(pat[:, None, 2] - f[None, :, 2])
-            az = np.hypot(
-                _azimuth_distance(pat[:, None, 1], f[None, :, 1]),
-                _azimuth_distance(pat[:, None, 3], f[None, :, 3]),
-            )
-            best = np.minimum(best, (elev * 1000.0 + az).min(axis=1))
+            best = np.minimum(best, elev.min(axis=1) * 1000.0 + 999.0)
+            rows = np.flatnonzero(elev.min(axis=1) == 0)
+            if len(rows):
+                e = elev[rows]
+                az = np.hypot(
+                    _azimuth_distance(pat[rows, None, 1], f[None, :, 1]),
+                    _azimuth_distance(pat[rows, None, 3], f[None, :, 3]),
+                )
+                best[rows] = np.minimum(best[rows], np.where(e == 0, az, np.inf).min(axis=1))
         keep = np.sort(np.argsort(best, kind="stable")[drop:])
         pat = pat[keep]
     return np.concatenate([init, pat])
