@@ -47,7 +47,7 @@ def write_figures(results_dir: str | Path, rows: list[dict[str, Any]], summary: 
 
     out = Path(results_dir) / "figures"
     out.mkdir(parents=True, exist_ok=True)
-    methods, counts = list(summary["methods"]), [int(c) for c in summary["counts"]]
+    methods, counts = list(summary["methods"]), sorted(int(c) for c in summary["counts"])
     ok = [r for r in rows if r["status"] == "ok" and math.isfinite(float(r["psnr"]))]
     psnr = {(r["method"], int(r["count"]), r["material"]): float(r["psnr"]) for r in ok}
     category = {r["material"]: r["category"] for r in rows}
