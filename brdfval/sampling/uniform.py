@@ -20,7 +20,9 @@ only on its own resolution. The error of every candidate resolution is computed 
 database (`lattice_spline`: on a regular lattice of the torus the periodic spline is diagonal in
 Fourier space, so a candidate costs a few FFTs; the 1-D subspaces are solved directly), then an
 exact dynamic programme over the sample count picks, for any required count, the resolutions of
-least total error summed over the materials. Without a database, the resolutions are those of
+least total error summed over the materials (each weighted by its inverse error under the
+equal-density pattern, so that the sum tracks the mean PSNR over materials, see `tune_uniform`).
+Without a database, the resolutions are those of
 about equal density and square cells: the same programme minimises the proxy
 ``sum_s m_s (h_i^2 + h_v^2)``, ``h = 48 / r`` the spacing of the matrix (``h^2`` for 1-D subspaces).
 """
@@ -51,6 +53,7 @@ __all__ = [
     "subspace_matrix_nodes",
     "FULL_RESOLUTIONS",
     "lattice_spline",
+    "REFERENCE_COUNT",
 ]
 
 #: Resolutions of the 2-D matrices: the divisors of 48, so the matrices are exactly regular
@@ -58,6 +61,9 @@ __all__ = [
 FULL_RESOLUTIONS = (1, 2, 3, 4, 6, 8, 12, 16, 24)
 DIAGONAL_RESOLUTIONS = (1, 2, 3, 4, 6, 8, 12, 16, 24, 48)
 LINE_RESOLUTIONS = tuple(range(1, 49))
+#: Count of the equal-density pattern whose per-material errors weight the tuning (the paper's
+#: middle count), fixed so that a count's pattern does not depend on the other counts requested.
+REFERENCE_COUNT = 911
 
 
 def regular_indices(r: int) -> NDArray:
@@ -171,8 +177,32 @@ class UniformTuning:
         return out[::-1]
 
 
-def tune_uniform(db: Any | None = None, max_count: int = 2007, progress: bool = False) -> UniformTuning:
-    """Candidate errors for `UniformTuning` (see the module docstring); ``db`` None: density proxy."""
+def _relative_weights(truth: NDArray, count: int) -> NDArray:
+    """Per-column weights ``1 / SSE_j`` of each material's reconstruction from the equal-density
+    pattern of ``count`` samples (repeated over its three channels)."""
+    from brdfval.reconstruction.reconstruct import reconstruct_samples
+
+    ref = _pattern(tune_uniform(None, max_count=count), count)
+    ids = ref.sample_ids
+    recon = reconstruct_samples(ids, truth[ids])
+    sse = ((recon - truth) ** 2).reshape(len(truth), -1, 3).sum(axis=(0, 2))
+    sse = np.where(sse > 0, sse, sse[sse > 0].min() if np.any(sse > 0) else 1.0)
+    return np.repeat(1.0 / sse, 3)
+
+
+def tune_uniform(
+    db: Any | None = None, max_count: int = 2007, progress: bool = False, weighting: str = "relative"
+) -> UniformTuning:
+    """Candidate errors for `UniformTuning` (see the module docstring); ``db`` None: density proxy.
+
+    ``weighting="relative"`` (default) weights each material's squared error by the inverse of its
+    error under the equal-density pattern of `REFERENCE_COUNT` samples: the first-order expansion of
+    the *mean PSNR over the materials* (``-10 log10 SSE_j`` averaged), so the matrices serve every
+    material rather than the brightest (materials are on relative scales). ``"absolute"``: plain
+    sum of squared errors over the database.
+    """
+    if weighting not in ("relative", "absolute"):
+        raise ValueError(f"weighting must be 'relative' or 'absolute', got {weighting!r}")
     from tqdm.auto import tqdm
 
     subs = subspaces()
@@ -189,6 +219,8 @@ def tune_uniform(db: Any | None = None, max_count: int = 2007, progress: bool = 
             options.append(opts)
         return UniformTuning(options, "equal density")
     truth = database_truth(db)
+    if weighting == "relative":
+        truth *= np.sqrt(_relative_weights(truth, REFERENCE_COUNT))
     options: list[list] = [[] for _ in subs]
     bar = tqdm(total=sum(len(c) for c in cands), desc="uniform tuning", unit="matrix", disable=not progress)
     for s, cs in zip(subs, cands, strict=True):
