@@ -12,7 +12,8 @@ the query out of the database. Output folder::
     cache/                 task records and shared artefacts (adaptive patterns, fixed patterns)
 
 Cached and resumable: each task is keyed by a SHA-256 of its inputs (method, count, material, the
-method's own parameters, the parameters of what it depends on, the database identity); a task
+method's own parameters, the parameters of what it depends on, the database identity, the
+method's code revision `METHOD_REVISION`); a task
 whose record exists is not run again, so a rerun after an interruption redoes nothing finished
 and a changed parameter re-runs only the tasks that depend on it.
 
@@ -53,6 +54,7 @@ from brdfval.errors import BRDFFormatError, BRDFValueError
 __all__ = [
     "ALL_METHODS",
     "DEFAULT_METHODS",
+    "METHOD_REVISION",
     "EvaluateConfig",
     "RunStats",
     "run_evaluate",
@@ -65,6 +67,10 @@ ALL_METHODS = ("adaptive", "uniform", "global", "lincomb", "slices", "proposed1"
 #: The paper's seven methods (the oracle is an extra bound, requested explicitly).
 DEFAULT_METHODS = ALL_METHODS[:-1]
 CSV_COLUMNS = ("material", "category", "method", "count", "psnr", "seconds", "status", "error")
+#: Revision of each method's code, part of its task keys: bump it when a change alters results, so
+#: that cached results of the old code are not reused.
+METHOD_REVISION = {"adaptive": 1, "uniform": 1, "global": 1, "lincomb": 2, "slices": 1, "proposed1": 2,
+                   "proposed2": 1, "oracle": 2}
 
 
 @dataclass
@@ -393,7 +399,8 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
             for m in materials:
                 uses_db = method not in ("adaptive", "slices", "uniform")
                 key_src = {"method": method, "count": c, "material": m, "params": params, "db": digest,
-                           "names": list(db.names) if uses_db else None}
+                           "names": list(db.names) if uses_db else None,
+                           "revision": METHOD_REVISION[method]}
                 key = _sha(key_src)
                 t = {"key": key, "method": method, "count": c, "material": m, "db": db_path,
                      "category": str(db.metadata[m].get("category", "?")), "params": params,
