@@ -383,7 +383,8 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
     if "uniform" in methods:
         folder = cache / "uniform" / tag
         shared.append({"kind": "uniform", "key": "uniform", "db": db_path, "counts": counts,
-                       "path": str(folder / f"{max(counts)}.json")})
+                       "path": str(folder / f"{max(counts)}.json"),
+                       "paths": [str(folder / f"{c}.json") for c in counts]})
         for c in counts:
             fixed_paths["uniform", c] = str(folder / f"{c}.json")
     if "global" in methods:
@@ -461,7 +462,8 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
     executor = _Executor(max(1, int(config.workers)), config.scheduler)
     shared_failed: dict[str, str] = {}
     try:
-        todo_shared = [s for s in shared if not Path(s["path"]).is_file()]
+        todo_shared = [s for s in shared
+                       if not all(Path(p).is_file() for p in s.get("paths", [s["path"]]))]
         bar = tqdm(total=len(todo_shared), desc="shared patterns", unit="task", disable=not progress)
         for rec in executor.map_unordered(_run_shared, todo_shared):
             if rec["status"] != "ok":
