@@ -20,9 +20,9 @@ def pattern_image(pattern: SamplingPattern, table: BRDFTable | None = None, scal
     """RGB ``uint8`` image of a pattern over the mosaic (row ``48 ti + pi``, column ``48 tv + pv``).
 
     The background is the log-tonemapped (3 decades) luminance mosaic of ``table``, or black; the
-    6 x 6 blocks of elevation pairs (the subspaces) are separated by grey lines. Each sample is drawn in red at its
-    canonical position and in amber at its reciprocal twin (the transposed position), which the
-    mosaic also holds. ``scale`` pixels per table entry.
+    6 x 6 blocks of elevation pairs (the subspaces) are separated by grey lines. Each sample is
+    drawn in red at its canonical position and in amber at its reciprocal twin (the transposed
+    position), which the mosaic also holds. ``scale`` pixels per table entry.
     """
     if table is not None:
         grey = encode_srgb(log_tonemap(table.luminance.reshape(N_DIRECTIONS, N_DIRECTIONS)))

@@ -102,8 +102,8 @@ def test_diagonal_kernel_gives_symmetric_subspace():
     np.testing.assert_allclose(ref, full, atol=1e-8)
 
 
-@pytest.mark.parametrize("kind,count", [("line", 20), ("diagonal", 20), ("diagonal", 90), ("full", 20),
-                                        ("full", 120)])
+@pytest.mark.parametrize("kind,count", [("line", 20), ("diagonal", 20), ("diagonal", 150), ("full", 20),
+                                        ("full", 150)])
 def test_incremental_matches_direct_solve(kind, count):
     rng = np.random.default_rng(count)
     m = node_kernel(kind)[0].shape[0]
