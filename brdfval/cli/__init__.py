@@ -53,7 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="brdfval",
         description="Measure, sparsely sample, reconstruct, render and validate anisotropic BRDFs.",
-        epilog="examples:\n  brdfval main\n  brdfval db synth && brdfval show m076_fabric111 --out fabric111.png",
+        epilog="examples:\n  brdfval main\n"
+               "  brdfval db synth && brdfval show m076_fabric111 --out fabric111.png",
         formatter_class=_Formatter,
     )
     parser.add_argument("--version", action="version", version=f"brdfval {__version__}")

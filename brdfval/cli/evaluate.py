@@ -13,7 +13,7 @@ __all__ = ["register"]
 
 def _evaluate(args: argparse.Namespace) -> int:
     from brdfval.data.database.store import default_database_path, load_database
-    from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
+    from brdfval.experiments.evaluate import EvaluateConfig, format_results_table, run_evaluate
 
     db = args.db
     if db is None:
@@ -28,15 +28,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     summary = json.loads((Path(args.out) / "summary.json").read_text(encoding="utf-8"))
     print(f"{stats.executed} tasks run, {stats.cached} cached, {stats.failed} failed "
           f"in {stats.wall_seconds:.1f} s; complete: {summary['complete']}")
-    counts = [str(c) for c in summary["counts"]]
-    print("mean PSNR [dB] (IS)  " + "  ".join(f"{c:>13}" for c in counts))
-    for m in summary["methods"]:
-        cells = []
-        for c in counts:
-            v, s = summary["mean_psnr"][m].get(c), summary["instability"][m].get(c)
-            cell = f"{'-' if v is None else f'{v:6.2f}'} ({'-' if s is None else f'{s:4.2f}'})"
-            cells.append(cell.rjust(13))
-        print(f"{m:<20} " + "  ".join(cells))
+    print(format_results_table(summary))
     print(f"results in {args.out}")
     return 0 if summary["complete"] else 1
 

@@ -38,6 +38,7 @@ def run_main(args: argparse.Namespace) -> int:
     from brdfval.cli.database import resolve_db
     from brdfval.data.database import build_database, read_index
     from brdfval.data.database.summary import format_summary
+    from brdfval.experiments.evaluate import format_results_table
     from brdfval.experiments.main_job import plan_main_job, run_main_job
 
     folder = resolve_db(args.db, args.seed)
@@ -52,16 +53,7 @@ def run_main(args: argparse.Namespace) -> int:
     index = run_main_job(plan, workers=args.workers, seed=args.seed, render=not args.no_render,
                          spp=args.spp, resolution=args.resolution, pdf=args.pdf, progress=not args.quiet)
     summary = json.loads((plan.results_dir / "summary.json").read_text(encoding="utf-8"))
-    counts = [str(c) for c in summary["counts"]]
-    print("\nmean PSNR [dB] / IS [dB]   " + "  ".join(f"{c:>15}" for c in counts))
-    for method in summary["methods"]:
-        cells = []
-        for c in counts:
-            v, s = summary["mean_psnr"][method].get(c), summary["instability"][method].get(c)
-            psnr_text = "-" if v is None else f"{v:6.2f}"
-            is_text = "-" if s is None else f"{s:5.2f}"
-            cells.append(f"{psnr_text} / {is_text}".rjust(15))
-        print(f"{method:<26}" + "  ".join(cells))
+    print("\n" + format_results_table(summary))
     print(f"\nreport: {index}")
     return 0 if summary.get("complete") else 1
 

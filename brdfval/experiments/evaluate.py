@@ -60,6 +60,7 @@ __all__ = [
     "run_evaluate",
     "reconstruct_result",
     "summarise",
+    "format_results_table",
 ]
 
 #: Methods the experiment knows, in the order of the paper's legends.
@@ -526,6 +527,20 @@ def summarise(rows: list[dict[str, Any]], methods: list[str], counts: list[int])
                      if ("adaptive", c, r["material"]) in by]
             inst[m][str(c)] = instability([a for a, _ in pairs], [b for _, b in pairs]) if pairs else None
     return {"mean_psnr": mean_psnr, "instability": inst, "mean_seconds": secs}
+
+
+def format_results_table(summary: dict[str, Any]) -> str:
+    """The mean-PSNR (IS) table of a ``summary.json`` as text, one method per line."""
+    counts = [str(c) for c in summary["counts"]]
+    lines = ["mean PSNR [dB] (IS)  " + "  ".join(f"{c:>13}" for c in counts)]
+    for m in summary["methods"]:
+        cells = []
+        for c in counts:
+            v, s = summary["mean_psnr"][m].get(c), summary["instability"][m].get(c)
+            cell = f"{'-' if v is None else f'{v:6.2f}'} ({'-' if s is None else f'{s:4.2f}'})"
+            cells.append(cell.rjust(13))
+        lines.append(f"{m:<20} " + "  ".join(cells))
+    return "\n".join(lines)
 
 
 def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info: dict[str, Any],
