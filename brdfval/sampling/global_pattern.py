@@ -12,7 +12,8 @@ the one definition of that slice) are placed first and never removed; they count
 Step 1 then adds one sample to each subspace the slice does not touch.
 
 By default every material is first rotated onto the anisotropy axis of the alignment template
-(Section 5), so the pattern lives in the aligned frame, as the template methods' patterns do; the
+(Section 5), so the pattern lives in the aligned frame, as the template methods' patterns do: to
+measure a query, read its 48 slice samples first and place the rest with `pattern_for_query`; the
 materials' errors are summed on their own (relative) scales, as the paper's PSNR is.
 """
 
@@ -28,7 +29,7 @@ from brdfval.data.grid import reciprocal_positions, reciprocal_sample_id
 from brdfval.sampling._database import database_names, database_truth
 from brdfval.sampling.adaptive import DEFAULT_PASSES, Algorithm1
 
-__all__ = ["global_pattern", "alignment_sample_ids"]
+__all__ = ["global_pattern", "alignment_sample_ids", "rotate_pattern", "pattern_for_query"]
 
 
 def alignment_sample_ids() -> np.ndarray:
@@ -104,3 +105,31 @@ def global_pattern(
             "psnr_history": [[k, round(v, 4)] for k, v in algo.history],
         },
     )
+
+
+def rotate_pattern(pattern: SamplingPattern, steps: int) -> SamplingPattern:
+    """The pattern for a specimen rotated by ``steps`` azimuth steps (``table.rotated(steps)``).
+
+    ``B'(phi_i, phi_v) = B(phi_i - s, phi_v - s)``, so a sample at ``(pi, pv)`` of the unrotated
+    frame is at ``(pi + s, pv + s)`` of the rotated one (elevation-0 azimuths stay 0).
+    """
+    p = np.array(pattern.positions, dtype=np.int64)
+    p[:, 1] = (p[:, 1] + int(steps)) % 48
+    p[:, 3] = (p[:, 3] + int(steps)) % 48
+    params = dict(pattern.parameters)
+    params["rotation_steps"] = int(params.get("rotation_steps", 0)) + int(steps)
+    return SamplingPattern(p, method=pattern.method, source_material=pattern.source_material,
+                           parameters=params)
+
+
+def pattern_for_query(pattern: SamplingPattern, slice_values: np.ndarray) -> SamplingPattern:
+    """A *global* pattern (aligned frame) placed on a query from its 48 alignment-slice values.
+
+    The query's rotation ``s`` relative to the alignment template is estimated from the slice
+    (`brdfval.preprocessing.alignment.estimate_shift_from_slice`, Section 5); the pattern is
+    rotated by ``s``. The slice itself is rotation-invariant as a set, so it stays in the pattern.
+    """
+    from brdfval.preprocessing.alignment import estimate_shift_from_slice
+
+    return rotate_pattern(pattern, estimate_shift_from_slice(slice_values))
+

@@ -58,3 +58,24 @@ def test_global_serves_the_database_better_than_one_material_pattern(small_db):
     mean_g = np.mean([psnr(t, reconstruct_pattern(t, g)) for t in small_db])
     mean_a = np.mean([psnr(t, reconstruct_pattern(t, a)) for t in small_db])
     assert mean_g > mean_a
+
+
+
+def test_rotate_pattern_and_pattern_for_query(small_db):
+    from brdfval.preprocessing.alignment import estimate_shift_from_slice, slice_values
+    from brdfval.sampling import alignment_sample_ids
+    from brdfval.sampling.global_pattern import pattern_for_query, rotate_pattern
+
+    g = global_pattern(small_db, 120, passes=0)
+    assert g.parameters["aligned"] is True
+    t = small_db[1]
+    p = g.positions
+    q = p.copy()
+    q[:, 1], q[:, 3] = (q[:, 1] + 5) % 48, (q[:, 3] + 5) % 48
+    np.testing.assert_allclose(t.rotated(5).at(q), t.at(p))
+    assert set(rotate_pattern(g, 5).sample_ids.tolist()) == set(reciprocal_sample_id(q).tolist())
+    query = small_db[0]
+    placed = pattern_for_query(g, slice_values(query))
+    assert placed.count == 120
+    assert placed.parameters["rotation_steps"] == estimate_shift_from_slice(slice_values(query))
+    assert set(alignment_sample_ids().tolist()) <= set(placed.sample_ids.tolist())
