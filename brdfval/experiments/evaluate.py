@@ -70,7 +70,7 @@ DEFAULT_METHODS = ALL_METHODS[:-1]
 CSV_COLUMNS = ("material", "category", "method", "count", "psnr", "seconds", "status", "error")
 #: Revision of each method's code, part of its task keys: bump it when a change alters results, so
 #: that cached results of the old code are not reused.
-METHOD_REVISION = {"adaptive": 1, "uniform": 1, "global": 1, "lincomb": 2, "slices": 1, "proposed1": 2,
+METHOD_REVISION = {"adaptive": 1, "uniform": 1, "global": 2, "lincomb": 2, "slices": 1, "proposed1": 2,
                    "proposed2": 1, "oracle": 2}
 
 
@@ -236,6 +236,15 @@ def _select_and_score(payload: dict[str, Any]) -> tuple[SamplingPattern, Any, fl
     if method in ("adaptive", "uniform", "global"):
         pattern = read_pattern(payload["shared_path"])
         seconds = float(pattern.parameters.get("seconds", 0.0)) if method == "adaptive" else 0.0
+        if method == "global":
+            # The global pattern lives in the aligned frame of the database (Section 8: its first 48
+            # samples align the query); it is turned onto the query by the shift its slice gives.
+            from brdfval.preprocessing.alignment import alignment_slice_positions
+            from brdfval.sampling.global_pattern import pattern_for_query
+
+            t0 = time.perf_counter()
+            pattern = pattern_for_query(pattern, measurer.measure(alignment_slice_positions()))
+            seconds = time.perf_counter() - t0
         values = measurer.measure(pattern.positions)
         from brdfval.reconstruction import reconstruct
 
