@@ -81,7 +81,15 @@ def _reconstruct(args: argparse.Namespace) -> int:
 
     table = read_brdf(args.brdf, clamp_negatives=args.clamp)
     pattern = read_pattern(args.pattern)
-    out = reconstruct_pattern(table, pattern, smoothing=args.smoothing)
+    if pattern.method == "lincomb":
+        # lin.comb. patterns are reconstructed as a combination of the database tables (Section 8).
+        from brdfval.sampling.template_methods import _open_database, reconstruct_method
+        from brdfval.sampling.templates import TemplateLibrary
+
+        library = TemplateLibrary.from_database(_open_database(args.db))
+        out = reconstruct_method("lincomb", pattern, table.at(pattern.positions), library)
+    else:
+        out = reconstruct_pattern(table, pattern, smoothing=args.smoothing)
     write_brdf(out, args.out)
     print(f"wrote {args.out} from {pattern.count} samples; PSNR {psnr(table, out):.2f} dB against "
           f"{args.brdf}")
@@ -139,10 +147,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         subparsers, "reconstruct", "reconstruct a BRDF from its values at a pattern's positions",
         "brdfval reconstruct --brdf m072_fabric107.bin --pattern adaptive.json --out recon.bin",
         description="Read the reference BRDF at the pattern's positions and reconstruct the full table "
-        "with periodic thin-plate splines (Sections 5-6); prints the PSNR against the reference.",
+        "with periodic thin-plate splines (Sections 5-6), or for a lin.comb. pattern as the linear "
+        "combination of the database's tables (--db); prints the PSNR against the reference.",
     )
     p.add_argument("--brdf", required=True, help="reference BRDF file")
     p.add_argument("--pattern", required=True, help="sampling pattern JSON")
+    p.add_argument("--db", default=None, help="database of a lin.comb. pattern (default: the built-in one)")
     p.add_argument("--out", required=True, help="reconstructed BRDF (.bin or .exr)")
     p.add_argument("--smoothing", type=float, default=0.0, help="spline ridge (0: exact)")
     p.add_argument("--clamp", action="store_true", help="clamp negative values of --brdf to 0")
