@@ -3,7 +3,7 @@
 The default is a subset experiment sized to finish in about ten minutes on two cores: twelve query
 materials covering every kind of Table 1 (strong and weak anisotropy, one and two highlights, two
 colours, isotropic; fabric, wood, leather, carpet, plastic, paper, others), every method of the
-paper, two sample counts, and a 36-material training database (the queries plus materials spread
+paper, three sample counts, and a 36-material training database (the queries plus materials spread
 over the categories) that the template methods, lin.comb. and global learn from, with the query
 left out where the paper leaves it out. ``full=True`` runs the paper's whole experiment: all 150
 materials, the five counts, the whole database.
@@ -18,9 +18,9 @@ from pathlib import Path
 
 __all__ = ["MainJobPlan", "plan_main_job", "run_main_job", "MAIN_COUNTS", "choose_queries"]
 
-#: Sample counts of the default (subset) main job: the paper's smallest budget that template
-#: methods can use well and its headline budget (Figure 6).
-MAIN_COUNTS = (466, 1438)
+#: Sample counts of the default (subset) main job: the paper's smallest, a middle and its headline
+#: budget (Figure 6).
+MAIN_COUNTS = (297, 911, 1438)
 FULL_COUNTS = (297, 466, 911, 1438, 2007)
 
 # (category, anisotropy, highlights, two_colors) kinds the twelve queries cover, in order.
@@ -129,12 +129,12 @@ def run_main_job(
         The report's ``index.html``.
     """
     from brdfval.data.database import build_database, load_database
-    from brdfval.experiments.evaluate import DEFAULT_METHODS, EvaluateConfig, run_evaluate
+    from brdfval.experiments.evaluate import ALL_METHODS, EvaluateConfig, run_evaluate
     from brdfval.reports import build_report
 
     build_database(plan.db_dir, seed=seed, workers=workers, progress=progress,
                    names=list(plan.database) if plan.database is not None else None)
-    config = EvaluateConfig(db=str(plan.db_dir), out=str(plan.results_dir), methods=DEFAULT_METHODS,
+    config = EvaluateConfig(db=str(plan.db_dir), out=str(plan.results_dir), methods=ALL_METHODS,
                             counts=plan.counts, materials=list(plan.queries), workers=workers)
     run_evaluate(config, progress=progress)
     db = load_database(plan.db_dir, build=False)
