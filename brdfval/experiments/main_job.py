@@ -3,7 +3,7 @@
 The default is a subset experiment sized to finish in about ten minutes on two cores: twelve query
 materials covering every kind of Table 1 (strong and weak anisotropy, one and two highlights, two
 colours, isotropic; fabric, wood, leather, carpet, plastic, paper, others), every method of the
-paper, three sample counts, and a 36-material training database (the queries plus materials spread
+paper, three sample counts, and a 72-material training database (the queries plus materials spread
 over the categories) that the template methods, lin.comb. and global learn from, with the query
 left out where the paper leaves it out. ``full=True`` runs the paper's whole experiment: all 150
 materials, the five counts, the whole database.
@@ -83,7 +83,7 @@ def plan_main_job(
     root: str | os.PathLike[str] = ".",
     full: bool = False,
     seed: int = 0,
-    training_size: int = 36,
+    training_size: int = 72,
     counts: Sequence[int] | None = None,
 ) -> MainJobPlan:
     """Plan the main job under ``root`` (results in ``runs/``, the report in ``reports/``)."""
