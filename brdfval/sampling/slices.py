@@ -122,8 +122,9 @@ def slices_steps(count: int, beta: float = BETA) -> Steps:
         score = length * (abs(la - lb) + beta * max(la, lb, 0.0))
         heapq.heappush(heap, (-score, s, a, length))
 
-    for s in range(len(S)):
-        push(s, 0, N_PHI)
+    if len(order) < count:  # every slice's seed measured: refinement can start
+        for s in range(len(S)):
+            push(s, 0, N_PHI)
     while len(order) < count and heap:
         _, s, a, length = heapq.heappop(heap)
         mid = a + length // 2

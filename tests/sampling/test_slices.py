@@ -46,3 +46,12 @@ def test_more_samples_reconstruct_better():
         r = run_steps(slices_steps(count), TableMeasurer(table))
         scores.append(psnr(table, slices_reconstruct(r.pattern.positions, r.values)))
     assert scores[1] > scores[0] + 3
+
+
+def test_counts_below_the_seed_count_take_the_first_seeds():
+    from brdfval.data.database import synthesize_material
+    from brdfval.sampling.measurement import TableMeasurer, run_steps
+    from brdfval.sampling.slices import slices_steps
+
+    result = run_steps(slices_steps(60), TableMeasurer(synthesize_material(9)))
+    assert result.pattern.count == 60
