@@ -118,9 +118,8 @@ DATA = Path(__file__).parent / "data"
 
 
 def test_adaptive_1438_capture_reconstructs_within_1db_of_offline(fabric, tmp_path):
-    """The Done-when's proposed1 test, with an adaptive pattern instead (proposed1's template library
-    needs all 150 database patterns). The pattern is Algorithm 1's for this material, stored as test
-    data (computing it takes about a minute); any fixed pattern makes the comparison valid."""
+    """The same comparison with a fixed adaptive pattern (Algorithm 1's for this material, stored as
+    test data; computing it takes seconds to a minute); proposed1 itself is the next test."""
     pattern = read_pattern(DATA / "adaptive_1438_m010_fabric03.json")
     assert pattern.count == 1438 and pattern.method == "adaptive"
     captured, offline, result = _sparse_case(fabric, tmp_path, pattern)
@@ -217,3 +216,29 @@ def test_live_proposed2_chooses_each_sample_from_the_values_measured_so_far(fabr
     offline = run_steps(proposed2_steps(library, count), TableMeasurer(fabric)).pattern
     reference = reconstruct(offline.positions, fabric.at(offline.positions))
     assert abs(psnr(fabric, result.table) - psnr(fabric, reference)) < 1.0
+
+
+def test_proposed1_live_capture_at_1438_within_1db_of_offline(fabric, tmp_path):
+    """Algorithm 2 driving the instrument: its 90 initial samples choose the template, whose adaptive
+    pattern is then measured; the captured reconstruction is within 1 dB of the offline one."""
+    from brdfval.data.database import build_database, load_database
+    from brdfval.sampling.measurement import StepSource
+    from brdfval.sampling.pattern_store import AdaptivePatternStore
+    from brdfval.sampling.proposed1 import proposed1_steps
+    from brdfval.sampling.templates import TemplateLibrary
+
+    names = ["m009_fabric01", "m011_fabric04", "m020_fabric20", "m076_fabric111"]
+    db = load_database(build_database(tmp_path / "db", names=names, progress=False), build=False)
+    store = AdaptivePatternStore(tmp_path / "templates")  # patterns computed on demand, cached
+    library = TemplateLibrary.from_database(db, pattern_source=store.source(db))
+    with GonioSimulator(fabric, RIG, seed=9) as sim:
+        source = StepSource(proposed1_steps(library, 1438, exclude="m010_fabric03"))
+        result = run_capture(_random_plan(1), connect(sim.url, RIG), tmp_path / "run", source=source,
+                             durable=False)
+    pattern = source.result.pattern
+    assert pattern.method == "proposed1" and pattern.count == 1438
+    assert pattern.source_material in names
+    assert result.summary["samples"] == 1438
+    offline = reconstruct(pattern.positions, fabric.at(pattern.positions))
+    captured, expected = psnr(fabric, result.table), psnr(fabric, offline)
+    assert abs(captured - expected) < 1.0, (captured, expected)
