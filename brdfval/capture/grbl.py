@@ -24,9 +24,8 @@ from brdfval.capture.instrument import (
     CommandRejected,
     ControllerAlarm,
     InstrumentDisconnected,
-    LineReader,
     ReplyTimeout,
-    open_port,
+    SerialLine,
 )
 from brdfval.capture.motion import MotionController
 from brdfval.capture.rig import Rig
@@ -75,10 +74,10 @@ class GrblStatus:
         return cls(state=m.group(1).split(":")[0], mpos=mpos)
 
 
-class GrblConnection:
+class GrblConnection(SerialLine):
     """A GRBL 1.1 line on a pyserial port or URL, with bounded retries of idempotent lines.
 
-    Parameters are as for `brdfval.capture.zaber.ZaberConnection`; ``reset=True`` sends a soft
+    Parameters are those of `brdfval.capture.instrument.SerialLine`; ``reset=True`` sends a soft
     reset and waits for the banner.
     """
 
@@ -91,35 +90,14 @@ class GrblConnection:
         baudrate: int = 115200,
         reset: bool = True,
     ) -> None:
-        self.port = open_port(port, baudrate=baudrate, timeout=timeout)
-        self.timeout = float(timeout)
-        self.retries = int(retries)
-        self.log = log
-        self.reader = LineReader(self.port)
-        self.retry_count = 0
+        super().__init__(port, timeout=timeout, retries=retries, log=log, baudrate=baudrate)
         self.banner = ""
         self.messages: list[str] = []
         if reset:
             self.soft_reset()
 
-    def close(self) -> None:
-        self.port.close()
-
-    def _write(self, data: bytes) -> None:
-        if self.log:
-            self.log(">", data)
-        try:
-            self.port.write(data)
-        except (serial.SerialException, OSError) as exc:
-            raise InstrumentDisconnected(
-                f"serial port {self.port.port!r} went away while sending: {exc}"
-            ) from exc
-
     def _readline(self, deadline: float) -> str:
-        buf = self.reader.readline(deadline)
-        if buf and self.log:
-            self.log("<", buf)
-        return buf.decode("ascii", errors="replace").strip()
+        return self._read_line_bytes(deadline).decode("ascii", errors="replace").strip()
 
     def soft_reset(self) -> str:
         """Send Ctrl-X and wait for the ``Grbl ...`` banner (returned)."""

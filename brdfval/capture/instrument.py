@@ -26,6 +26,7 @@ __all__ = [
     "open_port",
     "Setting",
     "LineReader",
+    "SerialLine",
 ]
 
 
@@ -147,3 +148,57 @@ class Setting:
         if self.read_only:
             raise AttributeError(f"setting {self.name!r} is read-only")
         obj._set_setting(self.name, self.to_device(value))
+
+
+class SerialLine:
+    """A line-oriented controller connection: the port, its timeout and retry bound, and a byte log.
+
+    Parameters
+    ----------
+    port
+        Device path, pyserial URL or an open port.
+    timeout
+        Seconds to wait for a reply to one command.
+    retries
+        Extra attempts for idempotent commands after a missing or garbled reply.
+    log
+        Optional callable receiving ``(direction, bytes)`` for every line sent (``">"``) or
+        received (``"<"``); the protocol tests pin these bytes.
+    baudrate
+        Serial speed.
+    """
+
+    def __init__(
+        self,
+        port: str | serial.SerialBase,
+        timeout: float = 0.5,
+        retries: int = 3,
+        log: Callable[[str, bytes], None] | None = None,
+        baudrate: int = 115200,
+    ) -> None:
+        self.port = open_port(port, baudrate=baudrate, timeout=timeout)
+        self.timeout = float(timeout)
+        self.retries = int(retries)
+        self.log = log
+        self.reader = LineReader(self.port)
+        self.retry_count = 0
+
+    def close(self) -> None:
+        self.port.close()
+
+    def _write(self, data: bytes) -> None:
+        if self.log:
+            self.log(">", data)
+        try:
+            self.port.write(data)
+        except (serial.SerialException, OSError) as exc:
+            raise InstrumentDisconnected(
+                f"serial port {self.port.port!r} went away while sending: {exc}"
+            ) from exc
+
+    def _read_line_bytes(self, deadline: float) -> bytes:
+        buf = self.reader.readline(deadline)
+        if buf and self.log:
+            self.log("<", buf)
+        return buf
+

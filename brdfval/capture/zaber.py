@@ -24,10 +24,9 @@ from brdfval.capture.instrument import (
     CommandRejected,
     ControllerAlarm,
     InstrumentDisconnected,
-    LineReader,
     ReplyTimeout,
+    SerialLine,
     Setting,
-    open_port,
 )
 from brdfval.capture.motion import MotionController
 from brdfval.capture.rig import Rig
@@ -92,20 +91,11 @@ class ZaberReply:
         )
 
 
-class ZaberConnection:
+class ZaberConnection(SerialLine):
     """A Zaber ASCII line on a pyserial port or URL, with message ids, checksums and retries.
 
-    Parameters
-    ----------
-    port
-        Device path, pyserial URL or an open port.
-    timeout
-        Seconds to wait for a reply to one command.
-    retries
-        Extra attempts for idempotent commands after a missing, garbled or ``AGAIN`` reply.
-    log
-        Optional callable receiving ``(direction, bytes)`` for every line sent (``">"``) or
-        received (``"<"``); the protocol tests pin these bytes.
+    Parameters are those of `brdfval.capture.instrument.SerialLine`; ``retries`` also covers
+    ``AGAIN`` replies.
     """
 
     def __init__(
@@ -116,36 +106,15 @@ class ZaberConnection:
         log: Callable[[str, bytes], None] | None = None,
         baudrate: int = 115200,
     ) -> None:
-        self.port = open_port(port, baudrate=baudrate, timeout=timeout)
-        self.timeout = float(timeout)
-        self.retries = int(retries)
-        self.log = log
-        self.reader = LineReader(self.port)
+        super().__init__(port, timeout=timeout, retries=retries, log=log, baudrate=baudrate)
         self._next_id = 0
-        self.retry_count = 0
         try:
             self.port.reset_input_buffer()
         except (serial.SerialException, OSError) as exc:
             raise InstrumentDisconnected(f"serial port {self.port.port!r} failed: {exc}") from exc
 
-    def close(self) -> None:
-        self.port.close()
-
-    def _write(self, data: bytes) -> None:
-        if self.log:
-            self.log(">", data)
-        try:
-            self.port.write(data)
-        except (serial.SerialException, OSError) as exc:
-            raise InstrumentDisconnected(
-                f"serial port {self.port.port!r} went away while sending: {exc}"
-            ) from exc
-
     def _readline(self, deadline: float) -> bytes:
-        buf = self.reader.readline(deadline)
-        if buf and self.log:
-            self.log("<", buf)
-        return buf
+        return self._read_line_bytes(deadline)
 
     def command(self, device: int, axis: int, text: str, idempotent: bool = True) -> ZaberReply:
         """Send one command and return its accepted reply.
