@@ -240,7 +240,14 @@ def _missing_index_problem(folder: Path) -> str:
 
 
 def read_index(folder: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read and check ``index.json`` of a database folder (clear `BRDFFormatError` when bad)."""
+    """Read and check ``index.json`` of a database folder (clear `BRDFFormatError` when bad).
+
+    Checked: the format, a ``materials`` list, and in every entry a non-empty string ``name``,
+    ``category`` and ``file``, the file a plain name in the folder (not a path, which would read
+    a table from elsewhere), the names distinct (a repeated one would hide a material). A damaged
+    index is refused naming it, never read as another database (issue 15; property tests in
+    ``tests/data/database/test_database_index_properties.py``).
+    """
     folder = Path(folder)
     path = folder / INDEX_FILE
     if folder.is_dir() and not path.exists():
@@ -252,9 +259,24 @@ def read_index(folder: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(materials, list):
         raise BRDFFormatError(path, "has no 'materials' list")
     required = ("name", "category", "file")
+    seen: dict[str, int] = {}
     for k, m in enumerate(materials):
         if not isinstance(m, dict) or any(key not in m for key in required):
             raise BRDFFormatError(path, f"material entry {k} lacks one of the keys {required}")
+        for key in required:
+            if not isinstance(m[key], str) or not m[key]:
+                raise BRDFFormatError(path, f"material entry {k} has {key} {m[key]!r}, not a non-empty "
+                                            "string")
+        # a table is a file of the folder itself (the writers record ``path.name``): a path
+        # would read a table from elsewhere, or the folder itself
+        file = m["file"]
+        if "/" in file or "\\" in file or file in (".", "..") or "\0" in file:
+            raise BRDFFormatError(path, f"material entry {k} ({m['name']!r}) names the table file {file!r}, "
+                                        "not a file name in the database folder")
+        if m["name"] in seen:
+            raise BRDFFormatError(path, f"material entries {seen[m['name']]} and {k} have the same name "
+                                        f"{m['name']!r}: one of them would be lost")
+        seen[m["name"]] = k
     return index
 
 
