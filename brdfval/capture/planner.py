@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 from brdfval.capture.rig import Rig
 from brdfval.data.formats._atomic import write_text_atomic
 from brdfval.data.formats.pattern import SamplingPattern
-from brdfval.data.grid import PHI_STEP_DEG, THETA_STEP_DEG, reciprocal_positions
+from brdfval.data.grid import N_PHI, N_THETA, PHI_STEP_DEG, THETA_STEP_DEG, reciprocal_positions
 from brdfval.errors import BRDFFormatError, BRDFValueError
 from brdfval.preprocessing.raw import raw_directions
 
@@ -370,4 +370,30 @@ def read_plan(path: str | os.PathLike[str]) -> CapturePlan:
         raise BRDFFormatError(path, f"is not a valid capture plan ({exc})") from exc
     if doc.get("count") != plan.count:
         raise BRDFFormatError(path, f"says count {doc.get('count')} but lists {plan.count} samples")
+    problem = _grid_problem(plan.grid)
+    if problem:
+        raise BRDFFormatError(path, problem)
     return plan
+
+
+def _grid_problem(grid: NDArray) -> str | None:
+    """What is wrong with a plan's grid positions ``(n, 4)``, or None.
+
+    A row is ``(theta_i, phi_i, theta_v, phi_v)`` indices of the UTIA grid, elevations in
+    ``[0, N_THETA)`` and azimuths in ``[0, N_PHI)``, or all ``-1`` (a direction that is no grid
+    node, as in the 81 x 81 plans); a row out of range would be assembled into the wrong cell
+    of the table (numpy indexing wraps negative indices) or crash the assembly.
+    """
+    if not len(grid):
+        return None
+    limits = np.array([N_THETA, N_PHI, N_THETA, N_PHI])
+    off_grid = np.all(grid == -1, axis=1)
+    bad = ~off_grid[:, None] & ((grid < 0) | (grid >= limits))
+    if not bad.any():
+        return None
+    row, col = np.argwhere(bad)[0]
+    names = ("theta_i", "phi_i", "theta_v", "phi_v")
+    kind = "elevation" if col in (0, 2) else "azimuth"
+    return (f"sample {int(row)} has grid {[int(x) for x in grid[row]]}: its {names[col]} ({kind}) index "
+            f"{int(grid[row, col])} is outside [0, {int(limits[col]) - 1}] ({int(bad.any(axis=1).sum())} "
+            "sample(s) out of range)")

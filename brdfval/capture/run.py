@@ -25,6 +25,7 @@ lock) counts once (`brdfval.capture.journal.unique_samples`).
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
 import time
@@ -54,10 +55,11 @@ from brdfval.capture.planner import (
 )
 from brdfval.capture.rig import Rig
 from brdfval.data.formats import write_brdf
-from brdfval.data.formats._atomic import write_text_atomic
+from brdfval.data.formats._atomic import write_bytes_atomic, write_text_atomic
 from brdfval.data.formats._lock import LOCK_NAME, folder_lock
+from brdfval.data.formats._sniff import ZIP_FILE
 from brdfval.data.table import BRDFTable
-from brdfval.errors import BRDFPathError, BRDFValError, BRDFValueError
+from brdfval.errors import BRDFFormatError, BRDFPathError, BRDFValError, BRDFValueError
 
 __all__ = [
     "SampleSource",
@@ -429,6 +431,14 @@ def results_from_journal(
 
     ``assemble=False`` skips building the table (``None``), which for sparse plans means a
     reconstruction.
+
+    Raises
+    ------
+    BRDFFormatError
+        Naming the journal, when it holds no sample record: nothing was measured yet (a run
+        stopped before its first sample, or a journal cut short), so there is no result to give,
+        not even an empty one (an empty table would read as a measured material). The message
+        says how to continue (`brdfval capture resume`).
     """
     run_dir = Path(run_dir)
     plan = plan or read_plan(run_dir / "plan.json")
@@ -438,6 +448,12 @@ def results_from_journal(
     finally:
         journal.close()
     samples, duplicates = unique_samples(records)
+    if not samples:
+        raise BRDFFormatError(
+            run_dir / JOURNAL_NAME,
+            f"holds no sample records ({len(records)} other records): nothing was measured yet, so "
+            f"there is no result; continue the run with `brdfval capture resume {run_dir}`",
+        )
     samples.sort(key=lambda r: r["seq"])
     if duplicates:
         import warnings
@@ -481,12 +497,20 @@ def results_from_journal(
     return table, directions, values, info
 
 
+def _write_samples(path: Path, directions: NDArray, values: NDArray) -> None:
+    """``samples.npz`` written atomically (`brdfval.data.formats._atomic`): a run killed while
+    writing it leaves the previous file or none, never a torn archive."""
+    buf = io.BytesIO()
+    np.savez(buf, directions=directions, values=values)
+    write_bytes_atomic(path, buf.getvalue(), ZIP_FILE)
+
+
 def _finish(run_dir: Path, plan: CapturePlan, instrument: Instrument, wall: float) -> RunResult:
     meta = json.loads((run_dir / "run.json").read_text())
     table, directions, values, info = results_from_journal(run_dir, plan, assemble=meta.get("assemble", True))
     if table is not None:
         write_brdf(table, run_dir / "table.bin")
-    np.savez(run_dir / "samples.npz", directions=directions, values=values)
+    _write_samples(run_dir / "samples.npz", directions, values)
     info.update(wall_s=wall, planned_s=plan.estimate.get("planned_s"))
     readback = instrument.motion.readback()
     info["readback"] = readback
