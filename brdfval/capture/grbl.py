@@ -460,6 +460,13 @@ class GrblMotion(MotionController):
             },
         }
 
+    def sweep_support(self) -> str | None:
+        # G1 moves all axes along one line at a feed rate, but GRBL plans each block's speed and
+        # acceleration itself (junction deviation, per-axis limits), so the host has no profile
+        # to time captures on the fly by; the status report's position at 5-10 Hz is too coarse.
+        return ("GRBL: the planner sets each move's speed profile itself, so captures on the fly cannot "
+                "be timed by it")
+
     def readback(self) -> dict[str, str]:
         return {a.name: "controller step count (GRBL status report), open loop" for a in self.rig.axes}
 

@@ -7,6 +7,13 @@ anything is sent), waiting for idle with a timeout, readback checked against the
 the rig's accuracy, and one recovery from lost steps (re-home, move again) before giving up. The
 recovery can only fire where the readback measures the position (an encoder); an open-loop
 controller reports the steps it sent (`MotionController.readback` says which).
+
+Sweeps (Filip & Vavra 2014, Section 7: slices "can be recorded by continuous azimuthal movements
+of light and camera"): a dialect that can run an axis at a speed and acceleration of the host's
+choosing, so that the host can time captures on the fly from the motion profile
+(`brdfval.capture.rig.profile_fraction`), says so in `MotionController.sweep_support` and
+implements `MotionController.start_sweep_axis`; the others measure slices point by point, for the
+reason `sweep_support` gives.
 """
 
 from __future__ import annotations
@@ -74,6 +81,35 @@ class MotionController(ABC):
     def end_of_run_check(self) -> list[str]:
         """Checks for lost steps a dialect can make at the end of a run; what they found."""
         return []
+
+    # --- sweeps (optional for a dialect) -------------------------------------------------------
+    def sweep_support(self) -> str | None:
+        """None when this controller can run sweeps (`start_sweep_axis`), else why it cannot."""
+        return f"{type(self).__name__} cannot move an axis at a speed and acceleration of the host's choosing"
+
+    def start_sweep_axis(self, k: int, target_deg: float, speed: float, accel: float) -> tuple[float, float]:
+        """Start axis ``k`` towards ``target_deg`` at top speed ``speed`` [deg/s] and acceleration
+        ``accel`` [deg/s^2] (trapezoidal profile) without waiting; returns the speed and
+        acceleration the controller was given (rounded to its units), which the host times its
+        captures by. Only where `sweep_support` is None."""
+        raise InstrumentError(self.sweep_support() or "sweeps not implemented")
+
+    def finish_sweep(self, target_deg: ArrayLike, expected_s: float) -> NDArray:
+        """Wait for the end of a sweep and return the readback; the next `move_to` starts from it.
+
+        A readback off ``target_deg`` by more than the rig's accuracy is recorded in `recoveries`
+        (the next `move_to` re-homes when it still is)."""
+        readback = self.wait_idle(self.motion_timeout_s + self.move_time_factor * expected_s)
+        target = self.rig.quantise(np.asarray(target_deg, dtype=np.float64).reshape(4))
+        err = np.abs(readback - target)
+        if np.any(err > self.rig.accuracy_deg):
+            worst = int(np.argmax(err))
+            self.recoveries.append(
+                f"sweep ended with axis {self.rig.axes[worst].name!r} at {readback[worst]:.4f} deg for "
+                f"{target[worst]:.4f} deg (off by {err[worst]:.4f} deg)"
+            )
+        self._last = readback
+        return readback
 
     def stop(self) -> None:  # noqa: B027 - optional for a dialect
         """Stop all motion (best effort)."""

@@ -202,6 +202,12 @@ class CapturePlan:
         HDR brackets ``(intensity, exposure)``.
     kind
         ``"pattern"``, ``"full"`` (all 29,161 reciprocal grid samples) or ``"bonn"`` (81 x 81).
+    sweeps
+        The slices the pattern's method sweeps (``parameters["sweeps"]`` rows ``[ti, tv, kind,
+        offset]``, `brdfval.sampling.slices.slice_sweeps`), empty for other patterns; a run
+        measures every node of them as continuous movements where the rig allows it
+        (`brdfval.capture.run`). Written to the plan file only when there are any, so a plan
+        without keeps its digest.
     """
 
     directions: NDArray
@@ -215,6 +221,7 @@ class CapturePlan:
     source_material: str | None = None
     white_geometry: tuple[float, ...] = WHITE_GEOMETRY
     estimate: dict[str, float] = field(default_factory=dict)
+    sweeps: list[list[Any]] = field(default_factory=list)
 
     @property
     def count(self) -> int:
@@ -239,7 +246,9 @@ class CapturePlan:
         return [sample_key(d) for d in self.directions]
 
     def to_json(self) -> dict[str, Any]:
+        extra = {"sweeps": [list(x) for x in self.sweeps]} if self.sweeps else {}
         return {
+            **extra,
             "format": PLAN_FORMAT,
             "version": PLAN_VERSION,
             "kind": self.kind,
@@ -322,6 +331,9 @@ def make_plan(
     if pattern is not None and kind == "pattern":  # a method's slices as continuous sweeps
         from brdfval.capture.sweeps import sweep_estimate
 
+        specs = (pattern.parameters or {}).get("sweeps") or []
+        plan.sweeps = [[int(a), int(b), str(k), int(o)] for a, b, k, o in specs]
+
         plan.estimate.update(sweep_estimate(rig, pattern, plan.capture_s, max(e for _, e in plan.brackets)))
     return plan
 
@@ -373,7 +385,29 @@ def read_plan(path: str | os.PathLike[str]) -> CapturePlan:
     problem = _grid_problem(plan.grid)
     if problem:
         raise BRDFFormatError(path, problem)
+    if "sweeps" in doc:
+        plan.sweeps = _read_sweeps(path, doc["sweeps"])
     return plan
+
+
+_SWEEP_KINDS = ("axial", "diagonal", "line", "point")
+
+
+def _read_sweeps(path: Path, rows: Any) -> list[list[Any]]:
+    """A plan's ``sweeps`` rows checked: ``[ti, tv, kind, offset]``, elevations and offset on the grid."""
+    if not isinstance(rows, list):
+        raise BRDFFormatError(path, f"has sweeps {type(rows).__name__}, not a list of slices")
+    out = []
+    for n, row in enumerate(rows):
+        ok = (isinstance(row, list) and len(row) == 4 and row[2] in _SWEEP_KINDS
+              and all(isinstance(x, int) and not isinstance(x, bool) for x in (row[0], row[1], row[3])))
+        if ok:
+            ok = 0 <= row[0] < N_THETA and 0 <= row[1] < N_THETA and 0 <= row[3] < N_PHI
+        if not ok:
+            raise BRDFFormatError(path, f"sweep {n} is {row!r}, not [theta_i index, theta_v index, kind "
+                                        f"({', '.join(_SWEEP_KINDS)}), azimuth offset] on the grid")
+        out.append(list(row))
+    return out
 
 
 def _grid_problem(grid: NDArray) -> str | None:

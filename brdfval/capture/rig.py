@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from brdfval.errors import BRDFFormatError, BRDFValueError
 
-__all__ = ["Axis", "Rig", "travel_time", "separation_deg", "DEFAULT_AXES"]
+__all__ = ["Axis", "Rig", "travel_time", "profile_fraction", "separation_deg", "DEFAULT_AXES"]
 
 
 def travel_time(distance: ArrayLike, max_speed: ArrayLike, accel: ArrayLike) -> NDArray:
@@ -54,6 +54,27 @@ def travel_time(distance: ArrayLike, max_speed: ArrayLike, accel: ArrayLike) -> 
     # triangular profile below d = v^2 / a, trapezoidal above; one sqrt over the clipped distance
     d_tri = np.minimum(d, v * v / a)
     return 2.0 * np.sqrt(d_tri / a) + (d - d_tri) / v
+
+
+def profile_fraction(d: ArrayLike, v: ArrayLike, a: ArrayLike, t: ArrayLike) -> NDArray:
+    """Fraction of a trapezoidal move of length ``d`` covered after ``t`` seconds (vectorised).
+
+    The profile of `travel_time`; a simulated axis follows it, and a sweep's host computes where
+    its axes are at every capture from it (`brdfval.capture.run`).
+    """
+    d, v, a, t = (np.asarray(x, dtype=np.float64) for x in (d, v, a, t))
+    T = travel_time(d, v, a)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tri = d < v * v / a
+        vp = np.where(tri, np.sqrt(d * a), v)  # peak speed
+        ta = vp / a
+        s = np.where(
+            t <= ta,
+            0.5 * a * t * t,
+            np.where(t <= T - ta, 0.5 * a * ta * ta + vp * (t - ta), d - 0.5 * a * np.maximum(T - t, 0) ** 2),
+        )
+        f = np.where(d > 0, np.clip(s / d, 0, 1), 1.0)
+    return np.where(t >= T, 1.0, f)
 
 
 def separation_deg(theta_i: ArrayLike, light_azimuth: ArrayLike, theta_v: ArrayLike) -> NDArray:

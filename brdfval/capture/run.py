@@ -17,6 +17,29 @@ and continues with the samples not yet journaled (a live method is replayed with
 was given); the result is computed from the journal alone, so a resumed run gives the same table
 as an uninterrupted one when the instrument reads the same.
 
+Slices as sweeps (issue 12). A plan of a method that sweeps slices (*slices*, *proposed1*: the
+plan's ``sweeps``) is measured as the method measures: every node of every slice, then the plan's
+other samples. The choice rests on Filip & Vavra 2014, Section 7: the slices "can be recorded by
+continuous azimuthal movements of light and camera". Where the controller can run an axis at a
+speed and acceleration the host chooses (`MotionController.sweep_support`: Zaber firmware 7), each
+slice is entered at the node and in the direction done soonest (`brdfval.capture.sweeps.next_sweep`),
+the axes move there point to point, and from there one constant-speed movement per axis runs
+through its nodes (cut where an axis wraps or a node is nudged, `sweep_segments`), the camera
+capturing each node on the fly: the host computes from the trapezoidal profile it commanded when
+each node passes, starts the node's HDR brackets so that their window is centred on it, and
+journals the node like a point sample with the axis positions computed at the window's middle
+(``readback``, ``actual``) and ``sweep``: the slice, the node, ``smear_deg`` (the largest axis
+travel during one exposure) and ``window_deg`` (during all of the node's brackets). The end of
+each movement is read back and checked. Elsewhere (GRBL, Zaber firmware 6, ``sweeps=False``) the
+same nodes are measured point by point in the planner's order; the journal's ``sweeps`` record and
+the summary say which and why. Nodes not in the plan (a slices pattern holds the knots of its
+slices only) are journaled with ``extra``: the table and values are the plan's samples', as the
+offline reconstruction of the pattern uses, and the extra nodes go to ``samples.npz``
+(``swept_directions``, ``swept_values``). A resumed run measures the nodes not yet journaled, each
+once: the rest of an interrupted sweep as a shorter sweep. Captures on the fly need the camera's
+clock to be the one the axes move by: a simulator's camera gives its virtual clock
+(``timebase``), anything else the host's (``time.monotonic``).
+
 A run folder has one writer: `run_capture` and `resume_capture` hold its lock
 (`brdfval.data.formats._lock`) for the whole run, and a second writer is refused with the
 holder's pid. A sample journaled twice all the same (a journal of two writers made before the
@@ -53,7 +76,8 @@ from brdfval.capture.planner import (
     sample_key,
     write_plan,
 )
-from brdfval.capture.rig import Rig
+from brdfval.capture.rig import Rig, profile_fraction, travel_time
+from brdfval.capture.sweeps import SweepNodes, next_sweep, sweep_nodes, sweep_segments
 from brdfval.data.formats import write_brdf
 from brdfval.data.formats._atomic import write_bytes_atomic, write_text_atomic
 from brdfval.data.formats._lock import LOCK_NAME, folder_lock
@@ -96,6 +120,20 @@ class FixedPattern:
             return None
         self._given = True
         return self.plan.grid
+
+
+class RealTime:
+    """The host's clock as a run's time base (a camera without its own): monotonic seconds."""
+
+    @staticmethod
+    def now() -> float:
+        return time.monotonic()
+
+    @staticmethod
+    def wait_until(t: float) -> None:
+        delay = t - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
 
 
 @dataclass
@@ -222,6 +260,8 @@ class _Runner:
         self.pos = np.array([a.min_deg for a in self.rig.axes])
         self.seq = len(journal.of_type("sample"))
         self.calibration: Calibration | None = None
+        self.sweeps = True
+        self.timebase: Any = getattr(instrument.camera, "timebase", None) or RealTime()
 
     # --- instrument steps ------------------------------------------------------------------
     def _move(self, target: NDArray) -> NDArray:
@@ -236,6 +276,21 @@ class _Runner:
     #: Frames averaged per bracket in the dark and white references: their noise is common to every
     #: sample (a bias, not noise), so they are measured longer than a sample.
     reference_frames = 16
+
+    def _timed_frames(self) -> tuple[list, list, list[tuple[float, float]]]:
+        """`_frames` of a sample on the fly: also each bracket's start on the time base and exposure."""
+        cam = self.inst.camera
+        n = len(self.plan.brackets)
+        means, sats, times = [None] * n, [None] * n, []
+        order = list(range(n))[:: -1 if self.seq % 2 else 1]
+        for b in order:
+            intensity, exposure = self.plan.brackets[b]
+            self.inst.light.set_intensity(intensity)
+            cam.set_exposure(exposure)
+            times.append((self.timebase.now(), float(exposure)))
+            mean, sat = roi_stats(cam.capture(), cam.rois["sample"], cam.full_scale)
+            means[b], sats[b] = [float(x) for x in mean], [float(x) for x in sat]
+        return means, sats, times
 
     def _frames(self, roi: str, lit: bool = True, repeats: int = 1) -> tuple[list, list]:
         cam = self.inst.camera
@@ -308,10 +363,22 @@ class _Runner:
         return self.calibration
 
     def capture(
-        self, direction: NDArray, grid: NDArray, target: NDArray, nudged: bool, feed: bool
+        self,
+        direction: NDArray,
+        grid: NDArray,
+        target: NDArray,
+        nudged: bool,
+        feed: bool,
+        fields: dict[str, Any] | None = None,
+        on_the_fly: tuple[NDArray, list, list] | None = None,
     ) -> NDArray | None:
-        readback = self._move(target)
-        means, sats = self._frames("sample")
+        """Measure one sample and journal it: moved to and read back, or (``on_the_fly``: the
+        axis positions computed at its capture, its frames) captured during a sweep."""
+        if on_the_fly is None:
+            readback = self._move(target)
+            means, sats = self._frames("sample")
+        else:
+            readback, means, sats = on_the_fly
         actual = self.rig.directions(readback)[0]
         rec = {
             "type": "sample",
@@ -327,6 +394,7 @@ class _Runner:
             "t_model": self.t_model,
             "frames": means,
             "saturated": sats,
+            **(fields or {}),
         }
         value = None
         if feed:
@@ -354,7 +422,9 @@ class _Runner:
         self.pos = np.array([a.min_deg for a in self.rig.axes])
         self.t_model += 5.0
         self.references("start")
-        if isinstance(source, FixedPattern):
+        if isinstance(source, FixedPattern) and self.plan.sweeps:
+            self._run_sweep_plan()
+        elif isinstance(source, FixedPattern):
             self._run_plan()
         else:
             self._run_live(source)
@@ -388,6 +458,126 @@ class _Runner:
                 self.capture(plan.directions[i], plan.grid[i], plan.axes[i], bool(plan.nudged[i]), feed=False)
                 bar.update(1)
                 bar.set_postfix_str(f"instrument time left ~{left[i] / 3600:.2f} h", refresh=False)
+
+    # --- slices as sweeps (module docstring) ---------------------------------------------------
+    def _run_sweep_plan(self) -> None:
+        plan, rig = self.plan, self.rig
+        nodes = sweep_nodes(rig, plan.sweeps)
+        node_keys = [[sample_key(d) for d in n.directions] for n in nodes]
+        plan_keys = set(plan.sample_keys())
+        reason = self.inst.motion.sweep_support() if self.sweeps else "sweeps switched off for this run"
+        self.journal.append({"type": "sweeps", "segment": self.segment, "t_model": self.t_model,
+                             "mode": "point by point" if reason else "sweeps", "reason": reason,
+                             "sweeps": len(nodes)})
+        every = {k for keys in node_keys for k in keys} | plan_keys
+        with self._bar(len(every), len(every & set(self.done))) as bar:
+            if reason is None:
+                todo = [i for i, keys in enumerate(node_keys) if any(k not in self.done for k in keys)]
+                while todo:
+                    pick, order = next_sweep(rig, [nodes[i].axes for i in todo], self.pos, plan.capture_s)
+                    s = todo.pop(pick)
+                    self._sweep(s, nodes[s], node_keys[s], order, plan_keys, bar)
+            # the rest point by point in the planner's order: every node not swept, the plan's others
+            rest: dict[str, tuple[NDArray, NDArray, NDArray, bool, bool]] = {}
+            for n, keys in zip(nodes, node_keys, strict=True):
+                for j, k in enumerate(keys):
+                    if k not in self.done and k not in rest:
+                        rest[k] = (n.directions[j], n.grid[j], n.axes[j], bool(n.nudged[j]),
+                                   k not in plan_keys)
+            for k, d, g, a, u in zip(plan.sample_keys(), plan.directions, plan.grid, plan.axes, plan.nudged,
+                                     strict=True):
+                if k not in self.done and k not in rest:
+                    rest[k] = (d, g, a, bool(u), False)
+            items = list(rest.values())
+            if items:
+                for o in order_moves(rig, np.array([it[2] for it in items]), self.pos):
+                    d, g, a, u, extra = items[o]
+                    self.capture(d, g, a, u, feed=False, fields={"extra": True} if extra else None)
+                    bar.update(1)
+
+    def _sweep(self, index: int, nodes: SweepNodes, keys: list[str], order: NDArray, plan_keys: set[str],
+               bar: Any) -> None:
+        """One slice: from its first node not yet measured to its last, in ``order``, as
+        constant-speed movements (`sweep_segments`)."""
+        left = [i for i, j in enumerate(order) if keys[j] not in self.done]
+        if not left:
+            return
+        for run in sweep_segments(nodes.axes, nodes.nudged, order[left[0]: left[-1] + 1]):
+            self._sweep_run(index, nodes, keys, run, plan_keys, bar)
+
+    def _sweep_run(self, index: int, nodes: SweepNodes, keys: list[str], run: NDArray, plan_keys: set[str],
+                   bar: Any) -> None:
+        rig, motion = self.rig, self.inst.motion
+
+        def fields(j: int, **more: Any) -> dict[str, Any]:
+            out: dict[str, Any] = {"sweep": {"index": index, "node": int(j), **more}}
+            if keys[j] not in plan_keys:
+                out["extra"] = True
+            return out
+
+        first = int(run[0])
+        todo = [int(j) for j in run[1:] if keys[j] not in self.done]
+        if keys[first] not in self.done:  # the movement starts from rest at the first node
+            self.capture(nodes.directions[first], nodes.grid[first], nodes.axes[first],
+                         bool(nodes.nudged[first]), feed=False,
+                         fields=fields(first, smear_deg=0.0, window_deg=0.0))
+            bar.update(1)
+        elif todo:
+            self._move(nodes.axes[first])
+        if not todo:
+            return
+        start, end = nodes.axes[first], nodes.axes[int(run[-1])]
+        steps = len(run) - 1
+        window = self.plan.capture_s + 0.01 * len(self.plan.brackets)  # brackets and their commands
+        dt = max(float(np.max(np.abs(nodes.axes[int(run[1])] - start) / rig.speeds)), window)
+        distance = np.abs(end - start)
+        moving = [k for k in range(4) if distance[k] > 1e-9]
+        speed = distance / (steps * dt)
+        ramp = max(speed[k] / rig.accels[k] for k in moving)  # the same ramp time on every axis: in step
+        profile: dict[int, tuple[float, float, float]] = {}
+        for k in moving:
+            t0 = self.timebase.now()
+            v, a = motion.start_sweep_axis(k, float(end[k]), float(speed[k]), float(speed[k] / ramp))
+            profile[k] = (t0, v, a)
+
+        def where(t: float) -> NDArray:
+            p = start.copy()
+            for k, (t0, v, a) in profile.items():
+                p[k] = start[k] + np.sign(end[k] - start[k]) * distance[k] * profile_fraction(
+                    distance[k], v, a, max(t - t0, 0.0))
+            return p
+
+        lead = max(moving, key=lambda k: distance[k])
+        t0, v, a = profile[lead]
+        duration = float(travel_time(distance[lead], v, a))
+        clock = np.linspace(0.0, duration, 4097)
+        covered = profile_fraction(distance[lead], v, a, clock)
+        passes = t0 + np.interp(np.arange(1, steps + 1) / steps, covered, clock)  # when each node passes
+        model0 = self.t_model
+        for i, j in enumerate(run[1:]):
+            j = int(j)
+            if keys[j] in self.done:
+                continue  # measured before an interruption, or on another slice: passed, not captured
+            begin = float(passes[i]) - window / 2
+            if self.timebase.now() < begin:
+                self.timebase.wait_until(begin)
+            means, sats, times = self._timed_frames()
+            t_begin, t_end = times[0][0], max(t + e for t, e in times) + rig.readout_s
+            middle = where(0.5 * (t_begin + t_end))
+            smear = max(float(np.max(np.abs(where(t + e) - where(t)))) for t, e in times)
+            spread = float(np.max(np.abs(where(t_end) - where(t_begin))))
+            self.t_model = model0 + (t_end - t0)
+            self.capture(nodes.directions[j], nodes.grid[j], nodes.axes[j], bool(nodes.nudged[j]), feed=False,
+                         fields=fields(j, smear_deg=round(smear, 6), window_deg=round(spread, 6),
+                                       speed_deg_s=[round(float(speed[k]), 6) for k in range(4)]),
+                         on_the_fly=(middle, means, sats))
+            bar.update(1)
+        motion.finish_sweep(end, duration)
+        self.t_model = max(self.t_model, model0 + duration + rig.settle_s)
+        self.pos = np.asarray(end, dtype=np.float64)
+        for message in motion.recoveries:
+            self.journal.append({"type": "recovery", "message": message, "t_model": self.t_model})
+        motion.recoveries.clear()
 
     def _run_live(self, source: SampleSource) -> None:
         measured: NDArray | None = None
@@ -430,7 +620,8 @@ def results_from_journal(
     """The table, directions and BRDF values computed from a run's journal alone.
 
     ``assemble=False`` skips building the table (``None``), which for sparse plans means a
-    reconstruction.
+    reconstruction. The samples are the plan's (or a live method's); the other nodes of swept
+    slices (``extra`` records, module docstring) are counted in ``swept_extra_samples``.
 
     Raises
     ------
@@ -440,6 +631,14 @@ def results_from_journal(
         not even an empty one (an empty table would read as a measured material). The message
         says how to continue (`brdfval capture resume`).
     """
+    table, directions, values, info, _ = _results(run_dir, plan, assemble)
+    return table, directions, values, info
+
+
+def _results(
+    run_dir: str | Path, plan: CapturePlan | None, assemble: bool
+) -> tuple[BRDFTable | None, NDArray, NDArray, dict, tuple[NDArray, NDArray]]:
+    """`results_from_journal`, and the directions and values of the extra swept nodes."""
     run_dir = Path(run_dir)
     plan = plan or read_plan(run_dir / "plan.json")
     journal = Journal(run_dir / JOURNAL_NAME)
@@ -466,12 +665,18 @@ def results_from_journal(
         plan.brackets,
         _white_reflectance(run_dir),
     )
-    values, clipped = calib.brdf(
+    every, clipped = calib.brdf(
         [r["frames"] for r in samples],
         [r["saturated"] for r in samples],
         [r["actual"] for r in samples],
         [r["t_model"] for r in samples],
     )
+    extra = np.array([bool(r.get("extra")) for r in samples], dtype=bool)
+    swept = [r for r in samples if isinstance(r.get("sweep"), dict)]
+    extras = (np.array([r["direction"] for r in samples if r.get("extra")], dtype=np.float64).reshape(-1, 4),
+              every[extra].reshape(-1, 3))
+    samples = [r for r in samples if not r.get("extra")]
+    values, clipped = every[~extra], clipped[~extra]
     directions = np.array([r["direction"] for r in samples], dtype=np.float64).reshape(-1, 4)
     grid = np.array([r["grid"] for r in samples], dtype=np.int64).reshape(-1, 4)
     name = f"captured_{plan.source_material or plan.method}"
@@ -494,23 +699,38 @@ def results_from_journal(
         "duplicate_samples_ignored": duplicates,
         "units": UNITS,
     }
-    return table, directions, values, info
+    modes = [r for r in records if r["type"] == "sweeps"]
+    if modes:
+        info["sweeps"] = {
+            "mode": modes[-1].get("mode"),
+            "reason": modes[-1].get("reason"),
+            "slices": modes[-1].get("sweeps"),
+            "nodes_on_the_fly": sum(1 for r in swept if r["sweep"].get("speed_deg_s") is not None),
+            "largest_smear_deg": max((float(r["sweep"].get("smear_deg", 0.0)) for r in swept), default=0.0),
+        }
+        info["swept_extra_samples"] = int(extra.sum())
+    return table, directions, values, info, extras
 
 
-def _write_samples(path: Path, directions: NDArray, values: NDArray) -> None:
+def _write_samples(path: Path, directions: NDArray, values: NDArray,
+                   extras: tuple[NDArray, NDArray] | None = None) -> None:
     """``samples.npz`` written atomically (`brdfval.data.formats._atomic`): a run killed while
-    writing it leaves the previous file or none, never a torn archive."""
+    writing it leaves the previous file or none, never a torn archive. ``extras``: the swept
+    nodes outside the plan (``swept_directions``, ``swept_values``), when there are any."""
     buf = io.BytesIO()
-    np.savez(buf, directions=directions, values=values)
+    more = {}
+    if extras is not None and len(extras[0]):
+        more = {"swept_directions": extras[0], "swept_values": extras[1]}
+    np.savez(buf, directions=directions, values=values, **more)
     write_bytes_atomic(path, buf.getvalue(), ZIP_FILE)
 
 
 def _finish(run_dir: Path, plan: CapturePlan, instrument: Instrument, wall: float) -> RunResult:
     meta = json.loads((run_dir / "run.json").read_text())
-    table, directions, values, info = results_from_journal(run_dir, plan, assemble=meta.get("assemble", True))
+    table, directions, values, info, extras = _results(run_dir, plan, assemble=meta.get("assemble", True))
     if table is not None:
         write_brdf(table, run_dir / "table.bin")
-    _write_samples(run_dir / "samples.npz", directions, values)
+    _write_samples(run_dir / "samples.npz", directions, values, extras)
     info.update(wall_s=wall, planned_s=plan.estimate.get("planned_s"))
     readback = instrument.motion.readback()
     info["readback"] = readback
@@ -535,11 +755,13 @@ def _execute(
     progress: bool,
     white_reflectance: float,
     durable: bool = True,
+    sweeps: bool = True,
 ) -> RunResult:
     journal = Journal(run_dir / JOURNAL_NAME, durable=durable)
     t0 = time.monotonic()
     try:
         runner = _Runner(plan, instrument, journal, progress, white_reflectance)
+        runner.sweeps = bool(sweeps)
         try:
             runner.run(source or FixedPattern(plan))
         except (InstrumentError, BRDFValError, KeyboardInterrupt) as exc:
@@ -579,11 +801,13 @@ def run_capture(
     durable: bool = True,
     assemble: bool = True,
     extra: dict[str, Any] | None = None,
+    sweeps: bool = True,
 ) -> RunResult:
     """Run a capture into a new ``run_dir`` (see the module docstring).
 
     ``durable=False`` skips the per-record fsync (for tests that do not kill the process);
-    ``assemble=False`` leaves out the final table (`RunResult.table` is None).
+    ``assemble=False`` leaves out the final table (`RunResult.table` is None); ``sweeps=False``
+    measures the slices of a plan that has them point by point (a resume keeps the choice).
 
     Raises an `InstrumentError` subclass on a fault that retries did not cure; the journal is then
     complete up to the last sample and `resume_capture` continues the run.
@@ -610,11 +834,12 @@ def run_capture(
             "white_reflectance": white_reflectance,
             "source": "plan" if source is None or isinstance(source, FixedPattern)
             else type(source).__name__,
+            "sweeps": bool(sweeps),
             **instrument.description,
             **(extra or {}),
         }
         write_text_atomic(run_dir / "run.json", json.dumps(meta, indent=2) + "\n")
-        return _execute(plan, instrument, run_dir, source, progress, white_reflectance, durable)
+        return _execute(plan, instrument, run_dir, source, progress, white_reflectance, durable, sweeps)
 
 
 def resume_capture(
@@ -645,4 +870,5 @@ def _resume_locked(
         raise BRDFValueError(f"{run_dir / 'plan.json'} has no samples: nothing to capture")
     if finished:
         return _finish(run_dir, plan, instrument, 0.0)
-    return _execute(plan, instrument, run_dir, source, progress, float(meta.get("white_reflectance", 0.99)))
+    return _execute(plan, instrument, run_dir, source, progress, float(meta.get("white_reflectance", 0.99)),
+                    sweeps=bool(meta.get("sweeps", True)))

@@ -28,6 +28,7 @@ twins of an equal-elevation subspace and crossings with other slices again inclu
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,7 +39,8 @@ from brdfval.data.formats.pattern import SamplingPattern
 from brdfval.data.grid import PHI_STEP_DEG, THETA_STEP_DEG, reciprocal_sample_id
 from brdfval.sampling.slices import slice_sweeps
 
-__all__ = ["pattern_sweeps", "sweep_time", "sweep_estimate"]
+__all__ = ["pattern_sweeps", "sweep_time", "sweep_estimate", "SweepNodes", "sweep_nodes", "next_sweep",
+           "sweep_segments"]
 
 _STEP = np.array([THETA_STEP_DEG, PHI_STEP_DEG, THETA_STEP_DEG, PHI_STEP_DEG])
 
@@ -149,3 +151,71 @@ def sweep_estimate(rig: Rig, pattern: SamplingPattern, capture_s: float,
             "sweep_axial_s": float(sum(t for t, k in zip(own, kinds, strict=True) if k != "diagonal")),
             "sweep_diagonal_s": float(sum(t for t, k in zip(own, kinds, strict=True) if k == "diagonal")),
             "sweep_axial_only_s": axial_only, "sweep_axial_only_saving": 1.0 - axial_only / by_points}
+
+
+# --- what a run sweeps (`brdfval.capture.run`) ------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepNodes:
+    """The nodes of one sweep in slice order: grid positions, nominal directions (degrees), the
+    quantised axis positions that reach them and which of them are nudged out of the forbidden
+    zone (`brdfval.capture.rig.Rig.axis_positions`)."""
+
+    grid: NDArray
+    directions: NDArray
+    axes: NDArray
+    nudged: NDArray
+
+
+def sweep_nodes(rig: Rig, specs: list[list[Any]]) -> list[SweepNodes]:
+    """The nodes of every slice of ``specs`` (``parameters["sweeps"]`` rows)."""
+    out = []
+    for grid in slice_sweeps(specs) if specs else []:
+        directions = np.asarray(grid, dtype=np.float64) * _STEP
+        axes, nudged = rig.axis_positions(directions)
+        out.append(SweepNodes(np.asarray(grid, dtype=np.int64), directions, rig.quantise(axes), nudged))
+    return out
+
+
+def next_sweep(rig: Rig, candidates: list[NDArray], position: NDArray,
+               capture_s: float) -> tuple[int, NDArray]:
+    """Which of the sweeps (their axis positions ``(n, 4)``) to run next from ``position``, and its
+    node order: the one, the start and the direction done soonest, the move there included (the
+    greedy choice of `sweep_estimate`)."""
+    best: tuple[float, int, NDArray] | None = None
+    for i, axes in enumerate(candidates):
+        orders = _variants(len(axes)) if len(axes) > 1 else np.zeros((1, 1), dtype=np.int64)
+        ordered = axes[orders]
+        t, _ = sweep_time(rig, ordered, capture_s)
+        cost = rig.move_time(position, ordered[:, 0]) + t
+        v = int(np.argmin(cost))
+        if best is None or cost[v] < best[0]:
+            best = (float(cost[v]), i, orders[v])
+    assert best is not None
+    return best[1], best[2]
+
+
+def sweep_segments(axes: NDArray, nudged: NDArray, order: NDArray,
+                   tolerance_deg: float = 1e-3) -> list[NDArray]:
+    """``order`` (node indices) cut into the runs one constant-speed movement measures.
+
+    A run's nodes are equally spaced on a straight line of the axes (the same step between each
+    pair, within ``tolerance_deg``: quantisation); it is cut where an axis wraps (more than 180
+    degrees in a step), where the step changes, and around a nudged node (measured point by point
+    off the line). A run of one node is a point measurement.
+    """
+    order = np.asarray(order, dtype=np.int64)
+    runs: list[list[int]] = [[int(order[0])]]
+    for prev, cur in zip(order[:-1], order[1:], strict=True):
+        step = axes[cur] - axes[prev]
+        run = runs[-1]
+        ok = not (nudged[cur] or nudged[prev]) and bool(np.all(np.abs(step[[0, 2]]) <= 180.0))
+        ok = ok and bool(np.any(np.abs(step) > tolerance_deg))
+        if ok and len(run) >= 2:
+            ok = bool(np.all(np.abs(step - (axes[run[-1]] - axes[run[-2]])) <= tolerance_deg))
+        if ok:
+            run.append(int(cur))
+        else:
+            runs.append([int(cur)])
+    return [np.array(r, dtype=np.int64) for r in runs]

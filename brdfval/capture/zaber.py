@@ -36,6 +36,13 @@ many steps it lost; an axis the rig marks ``encoder = true`` is read back from `
 (same units), which measures the position, so `MotionController` can detect and recover lost
 steps there. Positions are microsteps counted from where homing leaves the axis
 (``Axis.home``). The lamp (device 2) is driven by `brdfval.capture.light.ZaberLamp`.
+
+Sweeps: firmware 7 takes a move's own top speed and acceleration, ``move abs POS SPEED ACCEL``
+(the form Zaber's ASCII clients send), so a slice is one constant-speed movement per axis whose
+profile the host times its captures by (`ZaberMotion.start_sweep_axis`; Filip & Vavra 2014,
+Section 7: slices "can be recorded by continuous azimuthal movements of light and camera"). The
+version is asked (``get version``) when a run first wants to sweep; firmware 6, or a device that
+does not answer it, measures slices point by point.
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ from brdfval.capture.instrument import (
     CommandRejected,
     ControllerAlarm,
     InstrumentDisconnected,
+    InstrumentError,
     ReplyTimeout,
     SerialLine,
     Setting,
@@ -460,6 +468,32 @@ class ZaberMotion(MotionController):
                 if a.encoder:
                     steps[k] = enc[a.address]
         return reply.busy, steps / self._spd + self._home
+
+    def sweep_support(self) -> str | None:
+        if not hasattr(self, "_sweep_reason"):
+            try:
+                reply = self.conn.command(self.device, 0, "get version", parse=lambda d: float(d.split()[0]))
+                version: float | None = float(reply.data.split()[0])
+            except CommandRejected:
+                version = None
+            self._sweep_reason = None if version is not None and version >= 7 else (
+                f"Zaber device {self.device} "
+                + ("reports no firmware version" if version is None else f"has firmware {version:g}")
+                + ": move abs with its own speed and acceleration needs firmware 7"
+            )
+        return self._sweep_reason
+
+    def start_sweep_axis(self, k: int, target_deg: float, speed: float, accel: float) -> tuple[float, float]:
+        if not self.homed:
+            raise InstrumentError("absolute move requested before homing; call home() first")
+        axis = self.rig.axes[k]
+        axis.check(target_deg)
+        spd = axis.steps_per_degree
+        # rounded down, as the settings are: never faster than asked
+        v = max(1, math.floor(speed * spd * MAXSPEED_SCALE + 1e-9))
+        a = max(1, math.floor(accel * spd * ACCEL_SCALE + 1e-9))
+        self.conn.command(self.device, axis.address, f"move abs {self.steps(k, float(target_deg))} {v} {a}")
+        return v / MAXSPEED_SCALE / spd, a / ACCEL_SCALE / spd
 
     def stop(self) -> None:
         try:

@@ -1,8 +1,11 @@
 """The simulated camera: its line protocol on a pty, and the two clients a run uses.
 
 Wire protocol (one line each way): ``EXP <seconds>`` -> ``OK``; ``SNAP`` -> ``IMG <h> <w> <base64
-little-endian float64 RGB>``; anything else -> ``ERR unknown command``. `SimulatedCamera` reads
-frames from a simulator in the same process; `RemoteSimCamera` talks to the camera pty (a run in
+little-endian float64 RGB>``; ``TIME`` -> ``T <seconds>`` (the simulator's clock); ``WAIT
+<seconds>`` -> ``OK`` once the clock has reached that time (a host that waits for a capture on the
+fly in a sweep); anything else -> ``ERR unknown command``. Both clients give a run the simulator's
+time (`timebase`): the moment a frame starts is then known on the clock the axes move by.
+`SimulatedCamera` reads frames from a simulator in the same process; `RemoteSimCamera` talks to the camera pty (a run in
 another process). Both implement `brdfval.capture.camera.Camera`.
 """
 
@@ -40,12 +43,22 @@ def decode_image(line: str) -> NDArray:
 class CameraServer:
     """The camera end of the wire protocol: ``handle(line) -> reply line`` around ``snap(exposure)``."""
 
-    def __init__(self, snap: Callable[[float], NDArray]) -> None:
+    def __init__(self, snap: Callable[[float], NDArray], now: Callable[[], float] | None = None,
+                 wait_until: Callable[[float], None] | None = None) -> None:
         self.snap = snap
+        self.now, self.wait_until = now, wait_until
         self.exposure = 0.01
 
     def handle(self, line: str) -> str:
         parts = line.split()
+        if parts == ["TIME"] and self.now is not None:
+            return f"T {self.now()!r}"
+        if parts[:1] == ["WAIT"] and len(parts) == 2 and self.wait_until is not None:
+            try:
+                self.wait_until(float(parts[1]))
+            except ValueError:
+                return "ERR bad time"
+            return "OK"
         if parts[:1] == ["EXP"] and len(parts) == 2:
             try:
                 self.exposure = float(parts[1])
@@ -57,6 +70,13 @@ class CameraServer:
         return "ERR unknown command"
 
 
+class _SimTime:
+    """A simulator's clock as a run's time base: ``now()`` and ``wait_until(t)`` (seconds)."""
+
+    def __init__(self, now: Callable[[], float], wait_until: Callable[[float], None]) -> None:
+        self.now, self.wait_until = now, wait_until
+
+
 class SimulatedCamera:
     """A simulator's camera used in-process (``sim.render_frame``)."""
 
@@ -65,6 +85,7 @@ class SimulatedCamera:
         self.full_scale = sim.physics.full_scale
         self.rois = dict(sim.physics.rois)
         self.exposure = 0.01
+        self.timebase = _SimTime(lambda: sim.clock.now, sim.wait_until)
 
     def set_exposure(self, seconds: float) -> None:
         self.exposure = float(seconds)
@@ -88,6 +109,18 @@ class RemoteSimCamera:
         self.full_scale = full_scale
         self.rois = dict(rois or DEFAULT_ROIS)
         self.port.reset_input_buffer()
+        self.timebase = _SimTime(self._time, self._wait_until)
+
+    def _time(self) -> float:
+        reply = self._ask("TIME")
+        if not reply.startswith("T "):
+            raise ReplyTimeout(f"camera: unexpected reply {reply[:40]!r} to TIME")
+        return float(reply[2:])
+
+    def _wait_until(self, t: float) -> None:
+        reply = self._ask(f"WAIT {float(t)!r}")
+        if reply != "OK":
+            raise ReplyTimeout(f"camera: unexpected reply {reply[:40]!r} to WAIT")
 
     def _ask(self, text: str) -> str:
         try:

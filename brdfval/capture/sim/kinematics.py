@@ -6,6 +6,12 @@ axes busy fast-forwards the clock to the end of the motion (the client is taken 
 `AxesModel` keeps two positions per axis: where the axis physically is (what the camera sees,
 and what an encoder reads) and what the controller has counted (the steps it sent). They differ
 by the steps a slipping move lost, until the next homing re-references the axis.
+
+Each axis moves on its own: a move started on one axis leaves the others' motions as they are
+(a controller runs its axes independently), and keeps the speed and acceleration it started
+with (the controller's settings then, or the ones a Zaber firmware 7 ``move abs POS SPEED
+ACCEL`` names), so the constant-speed moves of a sweep run in step and a host can compute from
+the profile where the axes are at any time (`brdfval.capture.run`, sweeps).
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from brdfval.capture.rig import Rig, travel_time
+from brdfval.capture.rig import Rig, profile_fraction, travel_time
 
 __all__ = ["VirtualClock", "AxesModel", "profile_fraction"]
 
@@ -26,22 +32,6 @@ class VirtualClock:
 
     def advance(self, seconds: float) -> None:
         self.now += max(0.0, float(seconds))
-
-
-def profile_fraction(d: NDArray, v: NDArray, a: NDArray, t: NDArray) -> NDArray:
-    """Fraction of a trapezoidal move of length ``d`` covered after ``t`` seconds (vectorised)."""
-    T = travel_time(d, v, a)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tri = d < v * v / a
-        vp = np.where(tri, np.sqrt(d * a), v)  # peak speed
-        ta = vp / a
-        s = np.where(
-            t <= ta,
-            0.5 * a * t * t,
-            np.where(t <= T - ta, 0.5 * a * ta * ta + vp * (t - ta), d - 0.5 * a * np.maximum(T - t, 0) ** 2),
-        )
-        f = np.where(d > 0, np.clip(s / d, 0, 1), 1.0)
-    return np.where(t >= T, 1.0, f)
 
 
 class AxesModel:
@@ -67,6 +57,8 @@ class AxesModel:
         self.start_deg = self.min_deg.copy()  # physical motion from ...
         self.target_deg = self.min_deg.copy()  # ... to
         self.t0 = np.zeros(n)
+        self.move_speed = self.speed.copy()  # the profile of each axis's current move
+        self.move_accel = self.accel.copy()
         self.stalled = np.zeros(n, dtype=bool)
         self.homed = np.zeros(n, dtype=bool)
         self.lost_deg = np.zeros(n)  # physical minus counted position: steps lost since homing
@@ -78,7 +70,7 @@ class AxesModel:
         if not self.stalled.any() and t >= self.end_time():
             return self.target_deg.copy()
         d = np.abs(self.target_deg - self.start_deg)
-        f = profile_fraction(d, self.speed, self.accel, np.maximum(t - self.t0, 0.0))
+        f = profile_fraction(d, self.move_speed, self.move_accel, np.maximum(t - self.t0, 0.0))
         f = np.where(self.stalled, np.minimum(f, 0.5), f)
         return self.start_deg + f * (self.target_deg - self.start_deg)
 
@@ -90,7 +82,7 @@ class AxesModel:
     def end_time(self) -> float:
         """End of the current motion: each moving axis's profile plus the rig's settling time."""
         d = np.abs(self.target_deg - self.start_deg)
-        t = travel_time(d, self.speed, self.accel)
+        t = travel_time(d, self.move_speed, self.move_accel)
         return float(np.max(self.t0 + np.where(d > 0, t + self.rig.settle_s, 0.0)))
 
     def busy(self) -> bool:
@@ -105,17 +97,23 @@ class AxesModel:
 
     # --- motion -----------------------------------------------------------------------------------
     def start_move(
-        self, k: int, counted_target_deg: float, slip_deg: float = 0.0, stall: bool = False
+        self,
+        k: int,
+        counted_target_deg: float,
+        slip_deg: float = 0.0,
+        stall: bool = False,
+        speed: float | None = None,
+        accel: float | None = None,
     ) -> None:
         """Start axis ``k`` towards a counted target; ``slip_deg`` is lost on the way, ``stall``
-        blocks the axis half-way."""
+        blocks the axis half-way; ``speed`` and ``accel`` (deg/s, deg/s^2) for this move only
+        (default: the axis's settings). The other axes' motions go on as they were."""
         now = self.clock.now
         pos = self.positions_deg(now)
-        self.start_deg = pos.copy()
-        self.t0 = np.where(np.arange(len(pos)) == k, now, self.t0)
-        for j in range(len(pos)):  # other axes' motions go on: re-based at their current position
-            if j != k and abs(self.target_deg[j] - pos[j]) > 0:
-                self.t0[j] = now
+        self.start_deg[k] = pos[k]
+        self.t0[k] = now
+        self.move_speed[k] = self.speed[k] if speed is None else float(speed)
+        self.move_accel[k] = self.accel[k] if accel is None else float(accel)
         physical = counted_target_deg + self.lost_deg[k] + slip_deg
         lo, hi = self.min_deg[k], self.min_deg[k] + self.range_deg[k]
         self.target_deg[k] = float(np.clip(physical, lo, hi))
@@ -133,6 +131,7 @@ class AxesModel:
         self.start_deg = home.copy()
         self.target_deg = home.copy()
         self.t0[:] = self.clock.now
+        self.move_speed, self.move_accel = self.speed.copy(), self.accel.copy()
         self.lost_deg[:] = 0.0
         self.homed[:] = True
 

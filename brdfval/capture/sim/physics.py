@@ -169,6 +169,19 @@ class CameraPhysics:
             self._cache[key] = (np.stack([brdf * shadow, white]) * irradiance, max(float(np.cos(tv)), 0.0))
         return self._cache[key]
 
+    def _lit_path(self, path: NDArray) -> tuple[NDArray, NDArray]:
+        """`_lit` at axis positions ``(m, 4)`` at once (the positions an exposure passes; not
+        cached): ``(m, 2, 3)`` and the view cosines ``(m,)``."""
+        d = self.rig.directions(path)
+        ti, pi, tv, pv = np.radians(d).T
+        brdf = np.maximum(evaluate(self.material, ti, pi, tv, pv).reshape(-1, 3), 0.0)
+        sep = separation_deg(d[:, 0], path[:, 2], d[:, 2])
+        shadow = np.where(sep < self.rig.min_separation_deg - 0.01, 0.1, 1.0)
+        irradiance = np.maximum(np.cos(ti), 0.0)[:, None] * self._electrons  # (m, 3) or (m, 1)
+        white = np.broadcast_to(self.white_reflectance / np.pi, brdf.shape)
+        lit = np.stack([brdf * shadow[:, None], white], axis=1) * irradiance[:, None, :]
+        return lit, np.maximum(np.cos(tv), 0.0)
+
     def radiance(self, positions_deg: NDArray) -> NDArray:
         """Noise-free ROI signal ``(2, 3)`` (specimen, white; full scale 1.0, dark level left out)
         per unit level and second of exposure at axis positions ``(4,)``."""
@@ -178,17 +191,27 @@ class CameraPhysics:
     def frame(self, positions_deg: NDArray, level: float, exposure_s: float, t_s: float) -> NDArray:
         """One exposure ``(2, FRAME_PIXELS, 3)`` (row 0 specimen, row 1 white; full scale 1.0).
 
+        ``positions_deg``: the axis positions ``(4,)``, or ``(m, 4)`` the positions the axes
+        passed during the exposure (a capture on the fly), whose signal is averaged: the spot's
+        electrons are the mean over them of its radiance times its projected area (smear).
         Consecutive frames of one setting (an averaged reference) get fresh noise; the k-th frame
         of a setting always reads the same, so a resumed run sees what an uninterrupted one saw.
         """
         cam = self.settings.camera
-        steps = self._steps(positions_deg)
+        path = np.asarray(positions_deg, dtype=np.float64).reshape(-1, 4)
+        steps = self._steps(path[0])
         setting = (steps, round(level, 6), round(exposure_s, 9))
+        if len(path) > 1:
+            setting += (self._steps(path[-1]),)
         self._repeat = self._repeat + 1 if setting == self._last_setting else 0
         self._last_setting = setting
         rng = (np.random.default_rng([self.seed, zlib.crc32(repr((*setting, self._repeat)).encode())])
                if self.noise else None)
-        lit, cos_view = self._lit(positions_deg)
+        lit, cos_view = self._lit(path[0])
+        if len(path) > 1:
+            lits, cosines = self._lit_path(path)
+            cos_view = float(cosines.mean())
+            lit = (lits * cosines[:, None, None]).mean(axis=0) / cos_view if cos_view > 0 else lit
         electrons = lit * (level * self.light_drift(t_s) * exposure_s)
         n_roi = self._roi_pixels
         n_lit = n_roi * cos_view  # the specimen's (and the tile's) projected area in the ROI

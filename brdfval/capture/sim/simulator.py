@@ -18,6 +18,7 @@ import threading
 import weakref
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import serial
 from numpy.typing import NDArray
 
@@ -42,6 +43,10 @@ __all__ = ["GonioSimulator", "registry", "URL_HANDLERS"]
 
 #: Running simulators by name, for ``sim://NAME`` URLs.
 registry: weakref.WeakValueDictionary[str, GonioSimulator] = weakref.WeakValueDictionary()
+#: Largest axis travel between the positions a moving exposure is integrated over, degrees.
+SMEAR_STEP_DEG = 0.1
+#: At most this many positions per exposure.
+MAX_SMEAR_POSITIONS = 33
 #: The package holding the ``sim://`` pyserial URL handler (`brdfval.capture.sim.protocol_sim`).
 URL_HANDLERS = "brdfval.capture.sim"
 
@@ -73,6 +78,9 @@ class GonioSimulator:
     grbl_axes, grbl_banner, grbl_settings, grbl_startup
         The GRBL build: 4 axes (a 4-axis build of the GRBL 1.1 protocol) or 3 (stock GRBL 1.1h),
         its welcome message, ``$`` setting overrides and the two startup blocks.
+    zaber_firmware
+        The Zaber firmware version (7 and later take a move's own speed and acceleration, which a
+        sweep needs; 6 does not, and a run then measures its slices point by point).
     """
 
     def __init__(
@@ -98,6 +106,7 @@ class GonioSimulator:
         grbl_banner: str = STOCK_BANNER,
         grbl_settings: dict[int, float] | None = None,
         grbl_startup: tuple[str, str] = ("", ""),
+        zaber_firmware: float = 7.38,
     ) -> None:
         if dialect not in ("zaber", "grbl"):
             raise BRDFValueError(f"simulator dialect {dialect!r}: expected 'zaber' or 'grbl'")
@@ -125,13 +134,15 @@ class GonioSimulator:
         self.faults = FaultInjector(faults or Faults())
         self.lock = threading.RLock()
         self.emulator: ZaberEmulator | GrblEmulator = (
-            ZaberEmulator(self)
+            ZaberEmulator(self, firmware=zaber_firmware)
             if dialect == "zaber"
             else GrblEmulator(
                 self, axes=grbl_axes, banner=grbl_banner, settings=grbl_settings, startup=grbl_startup
             )
         )
         self.connected = True
+        #: ``[]`` to record every frame's ``(start, exposure, axes at start, axes at end)`` (tests)
+        self.frame_log: list[tuple[float, float, NDArray, NDArray]] | None = None
         self._line: PtyLine | None = None
         self._camera_line: PtyLine | None = None
         self._buf = b""
@@ -152,7 +163,7 @@ class GonioSimulator:
         # short switch interval keeps each exchange near the pty's own latency. Restored by stop().
         self._switch = sys.getswitchinterval()
         sys.setswitchinterval(min(self._switch, 1e-4))
-        camera = CameraServer(self.render_frame)
+        camera = CameraServer(self.render_frame, lambda: self.clock.now, self.wait_until)
         camera_buf = [b""]
 
         def on_camera(data: bytes) -> None:
@@ -259,13 +270,37 @@ class GonioSimulator:
 
     # --- camera ------------------------------------------------------------------------------------
     def render_frame(self, exposure: float) -> NDArray:
-        """A ``(2, 32, 3)`` frame: row 0 the specimen ROI, row 1 the white tile (full scale 1.0)."""
+        """A ``(2, 32, 3)`` frame: row 0 the specimen ROI, row 1 the white tile (full scale 1.0).
+
+        The frame integrates the exposure: while axes move (a sweep) it sees the specimen at
+        every position passed during it (`SMEAR_STEP_DEG` apart, `CameraPhysics.frame`), the
+        smear a capture on the fly has.
+        """
         with self.lock:
             t = self.clock.now
-            pos = self.axes.positions_deg(t)
             level = self.emulator.light_level()
+            pos = self._exposure_positions(t, exposure)
+            if self.frame_log is not None:
+                self.frame_log.append((t, float(exposure), self.axes.positions_deg(t),
+                                       self.axes.positions_deg(t + exposure)))
             self.clock.advance(exposure + self.rig.readout_s)
             return self.physics.frame(pos, level, exposure, t)
+
+    def _exposure_positions(self, t: float, exposure: float) -> NDArray:
+        """Axis positions ``(m, 4)`` at the midpoints of ``m`` equal parts of an exposure from
+        ``t``; one row when nothing moves during it."""
+        first = self.axes.positions_deg(t)
+        travel = float(np.max(np.abs(self.axes.positions_deg(t + exposure) - first)))
+        if travel < 1e-9:
+            return first[None]
+        m = int(min(MAX_SMEAR_POSITIONS, 1 + np.ceil(travel / SMEAR_STEP_DEG)))
+        return np.stack([self.axes.positions_deg(t + exposure * (j + 0.5) / m) for j in range(m)])
+
+    def wait_until(self, t: float) -> None:
+        """Let virtual time pass until ``t`` (a host that waits; nothing happens meanwhile but
+        the axes' motions)."""
+        with self.lock:
+            self.clock.now = max(self.clock.now, float(t))
 
     def positions_deg(self) -> NDArray:
         """Where the axes physically are now (degrees)."""

@@ -18,6 +18,10 @@ Written from Zaber's own descriptions, independently of the driver in `brdfval.c
   microsteps/s x 1.6384, acceleration data = microsteps/s^2 x 1.6384 / 10000.
 * ``pos`` is the controller's microstep count; ``encoder.pos`` (stages with an encoder) what the
   encoder measures, so only it shows steps a stepper lost.
+* ``move abs POS [SPEED ACCEL]``: firmware 7 takes the move's own top speed and acceleration
+  (data units as ``maxspeed`` and ``accel``) for that move only, as Zaber's ASCII clients send it
+  (``move abs {pos} {vel} {acc}``); firmware 6 knows the one argument only (``BADDATA``). The
+  firmware version answers ``get version`` (``firmware=``, 7.38 by default).
 * Device 2 is an LED controller in the manner of Zaber's X-LCA: ``lamp on``, ``lamp off``,
   ``lamp.current`` in amperes up to ``lamp.current.max``.
 """
@@ -54,8 +58,9 @@ class ZaberEmulator:
 
     realtime: frozenset[bytes] = frozenset()
 
-    def __init__(self, sim: GonioSimulator, lamp_max_current: float = 1.0) -> None:
+    def __init__(self, sim: GonioSimulator, lamp_max_current: float = 1.0, firmware: float = 7.38) -> None:
         self.sim = sim
+        self.firmware = float(firmware)
         rig = sim.rig
         self.spd = np.array([a.steps_per_degree for a in rig.axes])
         self.home_deg = np.array([a.home for a in rig.axes])  # microstep 0: where homing leaves an axis
@@ -175,17 +180,24 @@ class ZaberEmulator:
         k = self.slot[axis]
         if not self.sim.axes.homed[k]:
             return False, "BADCOMMAND"
+        if len(args) not in ((1, 3) if self.firmware >= 7 else (1,)):
+            return False, "BADDATA"
         try:
-            (steps,) = (int(a) for a in args)
+            steps, *profile = (int(a) for a in args)
         except ValueError:
             return False, "BADDATA"
-        if not self.travel_min[k] <= steps <= self.travel[k]:
+        if not self.travel_min[k] <= steps <= self.travel[k] or any(x <= 0 for x in profile):
             return False, "BADDATA"
         if self.sim.faults.fires("reject"):
             return False, "AGAIN"
+        speed = accel = None
+        if profile:
+            speed = profile[0] / SPEED_DATA_PER_USTEP_S / self.spd[k]
+            accel = profile[1] / ACCEL_DATA_PER_USTEP_S2 / self.spd[k]
         slip = self.sim.faults.slip_steps() / self.spd[k] if self.sim.faults.fires("lost_steps") else 0.0
         self.sim.axes.start_move(
-            k, self.home_deg[k] + steps / self.spd[k], slip_deg=slip, stall=self.sim.faults.fires("timeout")
+            k, self.home_deg[k] + steps / self.spd[k], slip_deg=slip, stall=self.sim.faults.fires("timeout"),
+            speed=speed, accel=accel,
         )
         return True, "0"
 
@@ -208,6 +220,8 @@ class ZaberEmulator:
             return True, str(self.checksum[1])
         if name == "system.axiscount":
             return True, str(len(self.spd))
+        if name == "version":
+            return True, f"{self.firmware:.2f}"
         entry = self._settings.get(name)
         if entry is None:
             return False, "BADCOMMAND"
