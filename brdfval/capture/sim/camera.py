@@ -5,8 +5,8 @@ little-endian float64 RGB>``; ``TIME`` -> ``T <seconds>`` (the simulator's clock
 <seconds>`` -> ``OK`` once the clock has reached that time (a host that waits for a capture on the
 fly in a sweep); anything else -> ``ERR unknown command``. Both clients give a run the simulator's
 time (`timebase`): the moment a frame starts is then known on the clock the axes move by.
-`SimulatedCamera` reads frames from a simulator in the same process; `RemoteSimCamera` talks to the camera pty (a run in
-another process). Both implement `brdfval.capture.camera.Camera`.
+`SimulatedCamera` reads frames from a simulator in the same process; `RemoteSimCamera` talks to
+the camera pty (a run in another process). Both implement `brdfval.capture.camera.Camera`.
 """
 
 from __future__ import annotations
