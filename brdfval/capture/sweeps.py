@@ -24,6 +24,14 @@ in the direction that is done soonest, greedily) plus the pattern's other sample
 point, with every one of those samples measured point by point in the planner's order
 (`brdfval.capture.planner.order_moves`). A sweep measures every node of its slice, reciprocal
 twins of an equal-elevation subspace and crossings with other slices again included.
+
+What a run sweeps (`brdfval.capture.run`): `sweep_nodes` (a plan's slices, their nodes and axis
+positions), `next_sweep` (the same greedy choice of slice, entry node and direction) and
+`sweep_segments` (a slice cut into the constant-speed movements that measure it: at an axis
+wrap, a change of step, a nudged node). A run times each node's brackets around the moment the
+node passes, so a node's capture spans up to one node spacing of travel when the capture is
+what limits the step (``window_deg`` in the journal); the timing model above counts that as no
+cost.
 """
 
 from __future__ import annotations

@@ -205,6 +205,13 @@ def _report(result) -> None:
             f"  readback open loop on {', '.join(s['open_loop_axes'])}: lost steps there cannot be seen "
             "or recovered (summary.json, readback_note)"
         )
+    sweeps = s.get("sweeps")
+    if sweeps:
+        how = (f"as continuous sweeps, {sweeps['nodes_on_the_fly']} nodes captured on the fly (up to "
+               f"{sweeps['largest_smear_deg']:.2f} deg of axis travel in one exposure)"
+               if sweeps["mode"] == "sweeps" else f"point by point: {sweeps['reason']}")
+        print(f"  {sweeps['slices']} slices measured {how}; {s.get('swept_extra_samples', 0)} swept nodes "
+              "outside the plan in samples.npz")
     for check in s.get("checks", []):
         print(f"  check: {check}")
 
@@ -249,6 +256,7 @@ def _run(args: argparse.Namespace) -> int:
                 assemble=not args.no_table,
                 source=source,
                 extra={"live": live},
+                sweeps=not args.no_sweeps,
             )
         finally:
             inst.close()
@@ -396,6 +404,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--db", default=None,
                    help="database folder of a --live method that learns from one (default: built-in)")
     r.add_argument("--exclude", default=None, help="database material the --live method never uses")
+    r.add_argument(
+        "--no-sweeps",
+        action="store_true",
+        help="measure the slices of a plan that sweeps them (slices, proposed1) point by point, even "
+        "where the controller can sweep",
+    )
     r.add_argument(
         "--no-table",
         action="store_true",

@@ -210,3 +210,24 @@ def test_a_controller_that_cannot_sweep_falls_back_point_by_point(fabric, plan, 
     assert {r["key"] for r in _samples(tmp_path / "run")} == {r["key"] for r in _samples(both[False][1])}
     if controller.startswith("zaber"):  # the same moves as a run told not to sweep
         assert clock == pytest.approx(both[False][2], abs=1.0)
+
+
+def test_cli_sweeps_over_the_camera_pty(fabric, plan, tmp_path, capsys):
+    """`capture run` on the simulator's ptys: the camera's clock (TIME/WAIT) times the captures."""
+    from brdfval.capture.planner import write_plan
+    from brdfval.cli import main
+
+    small = make_plan(RIG, SamplingPattern(ALIGNMENT_SLICE.positions(), method="proposed1",
+                                           parameters={"sweeps": SWEEPS[:1]}))
+    write_plan(small, tmp_path / "plan.json")
+    with GonioSimulator(fabric, RIG, seed=3) as sim:
+        argv = ["capture", "run", "--port", sim.port, "--camera-port", sim.camera_port, "--plan",
+                str(tmp_path / "plan.json"), "--out", str(tmp_path / "run"), "--quiet", "--no-table"]
+        assert main(argv) == 0
+        out = capsys.readouterr().out
+        assert "1 slices measured as continuous sweeps" in out and "captured on the fly" in out
+        assert main(["capture", "run", "--port", sim.url, "--plan", str(tmp_path / "plan.json"), "--out",
+                     str(tmp_path / "points"), "--quiet", "--no-table", "--no-sweeps"]) == 0
+        assert "point by point: sweeps switched off" in capsys.readouterr().out
+    on_the_fly = [r for r in _samples(tmp_path / "run") if "speed_deg_s" in r.get("sweep", {})]
+    assert len(on_the_fly) >= 40
