@@ -4,7 +4,9 @@ Every record is written, flushed and fsynced before the instrument is told to do
 so a run killed at any moment (even SIGKILL or a power cut) loses at most the capture in
 progress. A torn last line (the process died while writing it) is dropped, and cut off the
 file, when the journal is opened again. Record types: ``start``, ``segment`` (each start or
-resume), ``dark`` and ``white`` (references), ``sample``, ``recovery``, ``error``, ``end``.
+resume), ``dark`` and ``white`` (references), ``sample``, ``recovery``, ``error``, ``end``, and
+``sweeps`` (how a plan's slices are measured in a segment, `brdfval.capture.run`). A sample
+captured during a sweep has ``sweep`` (slice, node, smear) and one outside the plan ``extra``.
 
 A run folder has one writer (its lock, `brdfval.data.formats._lock`); a journal written by two
 (before the lock, or copied together by hand) may hold a sample twice. `unique_samples` keeps the
