@@ -569,7 +569,8 @@ class _Runner:
             self.t_model = model0 + (t_end - t0)
             self.capture(nodes.directions[j], nodes.grid[j], nodes.axes[j], bool(nodes.nudged[j]), feed=False,
                          fields=fields(j, smear_deg=round(smear, 6), window_deg=round(spread, 6),
-                                       speed_deg_s=[round(float(speed[k]), 6) for k in range(4)]),
+                                       speed_deg_s=[round(profile[k][1], 6) if k in profile else 0.0
+                                                    for k in range(4)]),
                          on_the_fly=(middle, means, sats))
             bar.update(1)
         motion.finish_sweep(end, duration)
