@@ -50,15 +50,18 @@ def test_compression_keeps_the_error_measure(small_db):
     assert packed.lowest_psnr_subspace() == exact.lowest_psnr_subspace()
 
 
-def test_global_serves_the_database_better_than_one_material_pattern(small_db):
-    g = global_pattern(small_db, 200, passes=0, align=False, reserve_alignment=False)
+def test_global_serves_the_database_better_than_any_one_material_pattern(small_db):
+    # Refined as global is by default (steps 6-7): the greedy steps 1-5 alone optimise each
+    # addition, not the whole pattern, and on these three tables they come out 0.01 dB below
+    # material 0's own pattern (measured), so the claim is made for the refined patterns.
     from brdfval.sampling import adaptive_pattern
 
-    a = adaptive_pattern(small_db[0], 200, passes=0)
+    g = global_pattern(small_db, 200, passes=1, align=False, reserve_alignment=False)
     mean_g = np.mean([psnr(t, reconstruct_pattern(t, g)) for t in small_db])
-    mean_a = np.mean([psnr(t, reconstruct_pattern(t, a)) for t in small_db])
-    assert mean_g > mean_a
-
+    for own in small_db:
+        a = adaptive_pattern(own, 200, passes=1)
+        mean_a = np.mean([psnr(t, reconstruct_pattern(t, a)) for t in small_db])
+        assert mean_g > mean_a, own.name
 
 
 def test_rotate_pattern_and_pattern_for_query(small_db):
