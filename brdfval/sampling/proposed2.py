@@ -31,26 +31,40 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.fft
+import scipy.linalg
 from numpy.typing import NDArray
 from threadpoolctl import ThreadpoolController
 
 from brdfval.data.grid import N_PHI, N_RECIPROCAL_SAMPLES, N_THETA, reciprocal_positions, reciprocal_sample_id
-from brdfval.data.table import luminance
+from brdfval.data.table import LUMINANCE_WEIGHTS, luminance
 from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
 from brdfval.reconstruction import locate, subspaces
-from brdfval.reconstruction.tps import FactoredSpline, node_kernel
+from brdfval.reconstruction.tps import (
+    FFT_THRESHOLD,
+    FactoredSpline,
+    node_coordinates,
+    node_kernel,
+    torus_kernel_2d,
+)
 from brdfval.sampling.matching import match_distances
 from brdfval.sampling.measurement import Steps, make_result, rotate_positions, unique_positions
 from brdfval.sampling.method import MethodContext, SamplingMethod
 from brdfval.sampling.templates import TemplateLibrary
 
-__all__ = ["grid_positions", "proposed2_steps", "GRID_STEPS", "Proposed2Parameters", "METHOD"]
+__all__ = ["grid_positions", "proposed2_steps", "GRID_STEPS", "TIE_TOLERANCE", "Proposed2Parameters",
+           "METHOD"]
 
 #: Azimuth indices of the 4 x 4 initial grid (0, 90, 180, 270 degrees).
 GRID_STEPS = (0, N_PHI // 4, N_PHI // 2, 3 * N_PHI // 4)
 
 _RP = reciprocal_positions()
+
+#: Relative gap below which two errors (or two match distances) count as a near tie, decided on
+#: the first implementation's own arithmetic: far above the rounding differences of the fast
+#: paths (about 1e-12 relative, `benchmarks/bench_methods.py --check`), far below real gaps.
+TIE_TOLERANCE = 1e-7
 
 
 def grid_positions() -> NDArray:
@@ -61,88 +75,316 @@ def grid_positions() -> NDArray:
     return unique_positions(p)
 
 
+class _Kernels:
+    """Kernel rows of the 2-D subspaces gathered straight from the torus kernel image.
+
+    ``row(s, j)[x] = G(x_j - x)`` (plus the mirror term on a diagonal subspace), the same
+    arithmetic as `brdfval.reconstruction.tps.node_kernel` (so the values are bit-identical to
+    its rows) without building the ``(m, m)`` matrices.
+    """
+
+    def __init__(self) -> None:
+        self.g = torus_kernel_2d()
+        self.g_hat = scipy.fft.rfft2(self.g)
+        self.coords: dict[str, tuple[NDArray, NDArray]] = {}
+        for kind in ("diagonal", "full"):
+            x = node_coordinates(kind)
+            self.coords[kind] = (x[:, 0], x[:, 1])
+
+    def rows(self, kind: str, nodes: NDArray) -> NDArray:
+        """``(len(nodes), m)`` kernel rows of ``nodes``."""
+        a, b = self.coords[kind]
+        an, bn = a[nodes, None], b[nodes, None]
+        K = self.g[(an - a[None, :]) % N_PHI, (bn - b[None, :]) % N_PHI]
+        if kind == "diagonal":
+            K = K + self.g[(an - b[None, :]) % N_PHI, (bn - a[None, :]) % N_PHI]
+        return K
+
+    def entries(self, kind: str, node: int, others: NDArray) -> NDArray:
+        """``K[node, others]``, the same values as `rows` at those columns."""
+        a, b = self.coords[kind]
+        an, bn, ao, bo = a[node], b[node], a[others], b[others]
+        K = self.g[(an - ao) % N_PHI, (bn - bo) % N_PHI]
+        if kind == "diagonal":
+            K = K + self.g[(an - bo) % N_PHI, (bn - ao) % N_PHI]
+        return K
+
+
+class _Subspace2D:
+    """The material-independent spline system of one 2-D subspace, grown as samples are taken.
+
+    The bordered system ``[[K_SS, 1], [1^T, 0]]`` (`brdfval.reconstruction.tps.bordered_system`)
+    has the same solution ``w`` with ``K_SS`` replaced by ``K_SS + C 1 1^T`` (``1^T w = 0``
+    absorbs the constant), and for ``C > 0`` that matrix is positive definite (the torus kernel
+    is positive semi-definite with the constants as its null space). The inverse ``R = L^-1`` of
+    its Cholesky factor, in the order the nodes were taken, grows by one row per sample
+    (``O(n^2)``, no refactorisation) and is shared by every candidate material: a material's
+    spline is two products with ``R``, ``c = (z_1 . z_y) / (z_1 . z_1)`` with ``z = R (.)`` and
+    ``w = R^T (z_y - c z_1)``, and its values at all ``m`` nodes one product with the kernel rows
+    (few samples) or one circular convolution (FFT, as
+    `brdfval.reconstruction.tps.IncrementalSpline` does above `FFT_THRESHOLD` samples).
+    """
+
+    def __init__(self, sub, kernels: _Kernels) -> None:
+        self.sub = sub
+        self.kernels = kernels
+        self.kind = sub.kind
+        self.shift = float(kernels.g[0, 0]) * (2.0 if sub.kind == "diagonal" else 1.0)
+        a, b = kernels.coords[sub.kind]
+        self.flat, self.mirror = a * N_PHI + b, b * N_PHI + a  # node -> pixel of the 48x48 image
+        cap = 64
+        self.rows = np.empty((FFT_THRESHOLD, sub.size))
+        self.nodes = np.empty(cap, dtype=np.int64)
+        self.R = np.zeros((cap, cap))
+        self.z1 = np.zeros(cap)
+        self.n = 0
+
+    def _grow(self, need: int) -> None:
+        cap = max(2 * len(self.nodes), need)
+        n = self.n
+        nodes, R, z1 = np.empty(cap, dtype=np.int64), np.zeros((cap, cap)), np.zeros(cap)
+        nodes[:n], R[:n, :n], z1[:n] = self.nodes[:n], self.R[:n, :n], self.z1[:n]
+        self.nodes, self.R, self.z1 = nodes, R, z1
+
+    def add(self, nodes: NDArray) -> None:
+        nodes = np.asarray(nodes, dtype=np.int64)
+        if self.n + len(nodes) > len(self.nodes):
+            self._grow(self.n + len(nodes))
+        for node in nodes:
+            n = self.n
+            if n < FFT_THRESHOLD:
+                self.rows[n] = self.kernels.rows(self.kind, node[None])[0]
+            self.nodes[n] = node
+            kk = self.kernels.entries(self.kind, int(node), self.nodes[: n + 1]) + self.shift
+            # bordering: L_new = [[L, 0], [l^T, d]], l = R k, d^2 = k_nn - l.l; R_new's last row
+            # is [-l^T R / d, 1 / d]
+            R = self.R[:n, :n]
+            lv = R @ kk[:n]
+            d = float(np.sqrt(kk[n] - lv @ lv))
+            self.R[n, :n] = -(lv @ R) / d
+            self.R[n, n] = 1.0 / d
+            self.z1[n] = (1.0 - lv @ self.z1[:n]) / d
+            self.n = n + 1
+
+    def reconstruct(self, truth: NDArray) -> NDArray:
+        """Spline through ``truth`` at the taken nodes, at every node of the subspace ``(m, C)``."""
+        n = self.n
+        nodes = self.nodes[:n]
+        R, z1 = self.R[:n, :n], self.z1[:n]
+        zy = R @ truth[nodes]
+        c = (z1 @ zy) / (z1 @ z1)
+        w = R.T @ (zy - np.outer(z1, c))
+        if n <= FFT_THRESHOLD:
+            return self.rows[:n].T @ w + c
+        C = w.shape[1]
+        image = np.zeros((C, N_PHI * N_PHI))
+        image[:, self.flat[nodes]] = w.T
+        if self.kind == "diagonal":  # each sample also stands at its mirror image
+            image[:, self.mirror[nodes]] += w.T
+        out = scipy.fft.irfft2(scipy.fft.rfft2(image.reshape(C, N_PHI, N_PHI)) * self.kernels.g_hat,
+                               s=(N_PHI, N_PHI)).reshape(C, -1)
+        if self.kind == "diagonal":
+            out = out[:, self.flat]
+        return out.T + c
+
+
+def _reference_error(library: TemplateLibrary, m: int, sub, taken: NDArray) -> NDArray:
+    """Material ``m``'s per-node error in ``sub``, computed exactly as the first implementation.
+
+    The nodes in ascending order, the kernel rows of `node_kernel`, `FactoredSpline`: the values
+    (bit for bit) that decided every choice before the fast path existed; used where the fast
+    path's values cannot separate the largest error from the next (`_ErrorCache.argmax`), and
+    for the cheap subspaces (point, lines, empty).
+    """
+    truth = library.samples[m, sub.sample_ids]
+    nodes = np.flatnonzero(taken[sub.sample_ids])
+    if sub.kind == "point" or not len(nodes):
+        e = np.mean((truth - (truth[nodes].mean(axis=0) if len(nodes) else 0.0)) ** 2, axis=1)
+    else:
+        K, P = node_kernel(sub.kind)
+        rows = K[nodes]
+        w, c = FactoredSpline(rows[:, nodes], P[nodes]).solve(truth[nodes])
+        e = np.mean((rows.T @ w + P @ c - truth) ** 2, axis=1)
+    e[nodes] = -np.inf
+    return e
+
+
 class _ErrorCache:
     """Per-material reconstruction error at every reciprocal sample, re-solved per stale subspace.
 
-    The spline system of a subspace depends only on which of its nodes are taken, not on the
-    material, so its kernel rows and factorisation (`brdfval.reconstruction.tps.FactoredSpline`)
-    are cached per subspace version and shared by every material; a material's error in a
-    subspace is then one solve and one product.
+    A subspace's spline system depends only on which of its nodes are taken, so it is shared by
+    every material (`_Subspace2D`); a material's error in a subspace is one solve and one
+    product, cached with the subspace's version. Fast values may differ from the first
+    implementation's (`_reference_error`) by rounding; `argmax` therefore accepts a winner only
+    when no other node's error is within a relative `TIE_TOLERANCE` of it, and otherwise decides
+    on the reference values, so the choice is the first implementation's.
     """
 
     def __init__(self, library: TemplateLibrary) -> None:
         self.library = library
         self.sub_of, self.node_of = locate(_RP)
         self.subs = subspaces()
+        kernels = _Kernels()
+        self.systems = {s.index: _Subspace2D(s, kernels) for s in self.subs if s.kind in ("diagonal", "full")}
         self.version = np.zeros(len(self.subs), dtype=np.int64)
-        self.cache: dict[int, tuple[NDArray, NDArray]] = {}
-        self.systems: dict[int, tuple[int, NDArray, NDArray, FactoredSpline]] = {}
         self.taken = np.zeros(N_RECIPROCAL_SAMPLES, dtype=bool)
+        # per material: errors (29161,), version stamp, whether exact, max and argmax per subspace
+        self.cache: dict[int, tuple[NDArray, NDArray, NDArray, NDArray, NDArray]] = {}
+        self.reference_calls = 0
 
     def add(self, ids: NDArray) -> None:
+        ids = np.asarray(ids, dtype=np.int64)
         self.taken[ids] = True
-        np.add.at(self.version, self.sub_of[ids], 1)
-
-    def _system(self, s: int) -> tuple[NDArray, NDArray, FactoredSpline]:
-        hit = self.systems.get(s)
-        if hit is not None and hit[0] == self.version[s]:
-            return hit[1], hit[2], hit[3]
-        sub = self.subs[s]
-        nodes = np.flatnonzero(self.taken[sub.sample_ids])
-        K, P = node_kernel(sub.kind)
-        rows = K[nodes]  # (n, m): contiguous row gather (K is symmetric)
-        spline = FactoredSpline(rows[:, nodes], P[nodes])
-        self.systems[s] = (int(self.version[s]), nodes, rows, spline)
-        return nodes, rows, spline
+        subs = self.sub_of[ids]
+        np.add.at(self.version, subs, 1)
+        for s in np.unique(subs):
+            if int(s) in self.systems:
+                self.systems[int(s)].add(self.node_of[ids[subs == s]])
 
     def errors(self, m: int) -> NDArray:
-        err, stamp = self.cache.get(m, (None, None))
-        if err is None:
-            err, stamp = np.zeros(N_RECIPROCAL_SAMPLES), np.full(len(self.subs), -1)
+        """Material ``m``'s error at every sample (taken ones ``-inf``), stale subspaces re-solved."""
+        entry = self.cache.get(m)
+        if entry is None:
+            n_sub = len(self.subs)
+            entry = (np.zeros(N_RECIPROCAL_SAMPLES), np.full(n_sub, -1), np.zeros(n_sub, dtype=bool),
+                     np.zeros(n_sub), np.zeros(n_sub, dtype=np.int64))
+            self.cache[m] = entry
+        err, stamp, exact, smax, sarg = entry
         for s in np.flatnonzero(stamp != self.version):
             sub = self.subs[s]
-            truth = self.library.samples[m, sub.sample_ids]
-            if sub.kind == "point" or not self.taken[sub.sample_ids].any():
-                nodes = np.flatnonzero(self.taken[sub.sample_ids])
-                e = np.mean((truth - (truth[nodes].mean(axis=0) if len(nodes) else 0.0)) ** 2, axis=1)
-                e[nodes] = -np.inf
+            system = self.systems.get(int(s))
+            if system is None or system.n == 0:
+                e = _reference_error(self.library, m, sub, self.taken)
+                exact[s] = True
             else:
-                nodes, rows, spline = self._system(s)
-                w, c = spline.solve(truth[nodes])
-                _, P = node_kernel(sub.kind)
-                recon = rows.T @ w + P @ c
-                e = np.mean((recon - truth) ** 2, axis=1)
-                e[nodes] = -np.inf
+                truth = self.library.samples[m, sub.sample_ids]
+                d = system.reconstruct(truth) - truth
+                e = np.einsum("ij,ij->i", d, d) / 3.0
+                e[system.nodes[: system.n]] = -np.inf
+                exact[s] = False
             err[sub.sample_ids] = e
+            i = int(np.argmax(e))
+            smax[s], sarg[s] = e[i], sub.sample_ids[i]
             stamp[s] = self.version[s]
-        self.cache[m] = (err, stamp)
         return err
+
+    def argmax(self, m: int) -> int:
+        """The sample with material ``m``'s largest error (lowest id among equal ones), as before."""
+        err = self.errors(m)
+        _, _, exact, smax, sarg = self.cache[m]
+        top = float(smax.max())
+        limit = top - TIE_TOLERANCE * abs(top)
+        near = np.flatnonzero(smax >= limit)
+        if len(near) == 1 and exact[near[0]]:
+            return int(sarg[near[0]])
+        ids = np.concatenate([self.subs[s].sample_ids for s in near])
+        ids = ids[err[ids] >= limit]
+        if len(ids) == 1:
+            return int(ids[0])
+        # a near tie: decide on the reference values of the subspaces involved
+        self.reference_calls += 1
+        values = np.empty(len(ids))
+        for s in near:
+            sub = self.subs[s]
+            inside = self.sub_of[ids] == s
+            if inside.any():
+                e = err[sub.sample_ids] if exact[s] else _reference_error(self.library, m, sub, self.taken)
+                values[inside] = e[self.node_of[ids[inside]]]
+        order = np.argsort(ids)
+        ids, values = ids[order], values[order]
+        return int(ids[int(np.argmax(values))])
 
 
 class _Matcher:
-    """`brdfval.sampling.matching.match_distances` on a growing sample set, without re-gathering.
+    """`brdfval.sampling.matching.match_distances`'s choice on a growing sample set, bounded.
 
-    The candidates' luminance at the samples taken so far is appended, as samples arrive, to a
-    preallocated column-major array, so that no step gathers it again from the library; every
-    `best` then runs the whole fit (means, regression sums and L1 residuals) over the samples
-    taken so far.
+    The L1 residual of every candidate after its least-squares line (Section 7) is not needed
+    to find the nearest one: each candidate keeps a lower bound on it, carried from step to step
+    (when the line moves from ``(a, k)`` to ``(a', k')``, the residual over the old samples
+    drops by at most ``n |a' - a| + |k' - k| sum |d|``; each new sample adds its own residual),
+    and only candidates whose bound does not exceed the best distance found are evaluated
+    exactly (the previous winner first). Running sums give every line in ``O(N)`` per step.
+
+    The winner is the exact search's: candidates are set aside only when their bound exceeds
+    the best distance by a relative `TIE_TOLERANCE`, far above rounding; where the two nearest
+    are within it (or a candidate is constant on the samples), the step runs
+    `match_distances` itself on the full matrix, as the first implementation did.
     """
 
     def __init__(self, library: TemplateLibrary, capacity: int, mask: NDArray) -> None:
-        self.lum_t = np.ascontiguousarray(library.luminance.T)  # (29161, N): contiguous rows per sample
-        self.D = np.empty((library.luminance.shape[0], int(capacity)), order="F")
-        self.u = np.empty(int(capacity))
+        self.lum = library.luminance
+        N = self.lum.shape[0]
+        cap = int(capacity)
+        self.D = np.empty((N, cap), order="F")  # the first implementation's layout, for the fallback
+        self.Dc = np.empty((N, cap))  # candidates' rows contiguous, for exact evaluations
+        self.u = np.empty(cap)
         self.n = 0
-        self.mask = mask
+        self.mask = np.asarray(mask, dtype=bool)
+        self.active = ~self.mask
+        self.sd, self.sdd, self.sdu, self.sabs = (np.zeros(N) for _ in range(4))
+        self.su = 0.0
+        self.sabs_u = 0.0
+        self.a, self.k = np.zeros(N), np.zeros(N)
+        self.bound = np.full(N, -np.inf)
+        self.degenerate = False
+        self.previous = -1
+        self.fallbacks = 0
 
     def add(self, ids: NDArray, lum: NDArray) -> None:
-        k = len(ids)
-        self.D[:, self.n:self.n + k] = self.lum_t[ids].T
-        self.u[self.n:self.n + k] = lum
-        self.n += k
+        ids = np.asarray(ids, dtype=np.int64)
+        lum = np.asarray(lum, dtype=np.float64)
+        k, n0 = len(ids), self.n
+        cols = self.lum[:, ids]
+        self.D[:, n0:n0 + k] = cols
+        self.Dc[:, n0:n0 + k] = cols
+        self.u[n0:n0 + k] = lum
+        sabs_old = self.sabs.copy()
+        self.sd += cols.sum(axis=1)
+        self.sdd += np.einsum("ij,ij->i", cols, cols)
+        self.sdu += cols @ lum
+        self.sabs += np.abs(cols).sum(axis=1)
+        self.su += float(lum.sum())
+        self.sabs_u += float(np.abs(lum).sum())
+        self.n = n = n0 + k
+        var = self.sdd - self.sd * self.sd / n
+        cov = self.sdu - self.sd * (self.su / n)
+        self.degenerate = bool(np.any(var[self.active] <= 1e-9 * self.sdd[self.active]))
+        gain = np.where(var > 0, cov / np.where(var > 0, var, 1.0), 0.0)
+        offset = self.su / n - gain * self.sd / n
+        new = np.abs(lum[None, :] - offset[:, None] - gain[:, None] * cols).sum(axis=1)
+        with np.errstate(invalid="ignore"):
+            self.bound = self.bound - n0 * np.abs(offset - self.a) - np.abs(gain - self.k) * sabs_old + new
+        self.a, self.k = offset, gain
+
+    def _exact(self, which: NDArray) -> NDArray:
+        d = self.Dc[which, : self.n]
+        r = self.u[None, : self.n] - self.a[which, None] - self.k[which, None] * d
+        return np.abs(r).sum(axis=1)
 
     def best(self) -> int:
-        return match_distances(self.u[: self.n], self.D[:, : self.n], self.mask).best
+        slack = 1e-12 * self.sabs_u
+        if not self.degenerate:
+            found = np.zeros(len(self.active), dtype=bool)
+            which = np.array([self.previous]) if self.previous >= 0 else np.flatnonzero(self.active)
+            top = np.inf
+            while len(which):
+                d = self._exact(which)
+                self.bound[which] = d
+                found[which] = True
+                top = min(top, float(d.min()))
+                limit = top + TIE_TOLERANCE * top + slack
+                which = np.flatnonzero(self.active & ~found & (self.bound <= limit))
+            cand = np.flatnonzero(found)
+            d = self.bound[cand]
+            i = int(np.argmin(d))
+            if len(cand) == 1 or np.partition(d, 1)[1] > limit:
+                self.previous = int(cand[i])
+                return self.previous
+        self.fallbacks += 1
+        dist = match_distances(self.u[: self.n], self.D[:, : self.n], self.mask).distances
+        self.bound = np.where(self.active, dist, -np.inf)
+        self.previous = int(np.argmin(dist))
+        return self.previous
 
 
 def proposed2_steps(
@@ -182,7 +424,7 @@ def proposed2_steps(
     v_grid = yield rotate_positions(grid_al, shift)
     ids = list(reciprocal_sample_id(np.concatenate([align_al, grid_al])))
     vals = [v_align, v_grid]
-    lum = list(luminance(np.concatenate(vals), axis=1))
+    lum = luminance(np.concatenate(vals), axis=1)
     mask = library.exclude_mask(exclude)
     if mask.all():
         raise BRDFValueError("no database material is left to choose from (all excluded)")
@@ -191,20 +433,24 @@ def proposed2_steps(
     history: list[str] = []
     controller = ThreadpoolController()
     matcher = _Matcher(library, count, mask)
-    matcher.add(np.asarray(ids), np.asarray(lum))
+    matcher.add(np.asarray(ids), lum)
+    query_positions = rotate_positions(_RP, shift)  # every sample in the query's frame, once
+    weights = LUMINANCE_WEIGHTS.reshape(1, 3)
     while len(ids) < count:
         with controller.limit(limits=1):  # tiny solves: BLAS threads would only contend
             m = matcher.best()
             history.append(library.names[m])
-            err = cache.errors(m)  # taken samples hold -inf
             k = min(batch, count - len(ids))
-            new = np.argpartition(-err, k - 1)[:k] if k > 1 else np.array([int(np.argmax(err))])
-        v = yield rotate_positions(_RP[new], shift)
+            if k == 1:
+                new = np.array([cache.argmax(m)])
+            else:
+                new = np.argpartition(-cache.errors(m), k - 1)[:k]  # taken samples hold -inf
+        v = yield query_positions[new]
         v = np.asarray(v, dtype=np.float64).reshape(-1, 3)
         ids.extend(int(i) for i in new)
         vals.append(v)
-        lv = luminance(v, axis=1)
-        lum.extend(lv)
+        # `luminance`'s own product (np.tensordot reduces to it), without its per-call overhead
+        lv = np.dot(weights, v.T).reshape(-1)
         cache.add(new)
         matcher.add(new, lv)
     positions_al = _RP[np.asarray(ids)]
