@@ -64,7 +64,7 @@ _RP = reciprocal_positions()
 #: Relative gap below which two errors (or two match distances) count as a near tie, decided on
 #: the first implementation's own arithmetic: far above the rounding differences of the fast
 #: paths (about 1e-12 relative, `benchmarks/bench_methods.py --check`), far below real gaps.
-TIE_TOLERANCE = 1e-7
+TIE_TOLERANCE = 1e-6
 
 
 def grid_positions() -> NDArray:
