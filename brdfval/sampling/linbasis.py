@@ -45,7 +45,7 @@ from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
 from brdfval.reconstruction import assemble_table
-from brdfval.sampling.lincomb import lincomb_sample_ids, ridge_gcv
+from brdfval.sampling.lincomb import lincomb_sample_ids, resumable_sample_ids, ridge_gcv
 from brdfval.sampling.measurement import SamplingResult, Steps, make_result, rotate_positions
 from brdfval.sampling.method import MethodContext, SamplingMethod
 from brdfval.sampling.templates import TemplateLibrary
@@ -120,7 +120,9 @@ def linbasis_steps(library: TemplateLibrary, count: int, exclude: str | list[str
     init = reciprocal_sample_id(align_al)
     init = init[np.sort(np.unique(init, return_index=True)[1])]
     basis = linbasis_basis(library, components, exclude)
-    ids = linbasis_sample_ids(basis, count, init)
+    # the basis is one per (library, exclusion, components): searches resume across counts
+    ids = resumable_sample_ids(library, ("linbasis", _excluded(exclude), int(components)), lambda: basis,
+                               count, init)
     rest_q = rotate_positions(_RP[ids[len(init):]], shift)
     v_rest = yield rest_q
     return make_result(

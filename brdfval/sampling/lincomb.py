@@ -28,6 +28,8 @@ Leave-one-out: both the sample set and the basis exclude the query (``exclude``)
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,13 +44,30 @@ from brdfval.sampling.measurement import SamplingResult, Steps, make_result, rot
 from brdfval.sampling.method import MethodContext, SamplingMethod
 from brdfval.sampling.templates import TemplateLibrary
 
-__all__ = ["lincomb_sample_ids", "lincomb_positions", "lincomb_steps", "lincomb_reconstruct",
+__all__ = ["lincomb_sample_ids", "lincomb_search", "SearchState", "resumable_sample_ids", "SEARCH_CACHE_SIZE",
+           "lincomb_positions", "lincomb_steps", "lincomb_reconstruct",
            "ridge_gcv", "RIDGE_GRID", "LincombParameters", "METHOD"]
 
 _RP = reciprocal_positions()
 
 #: Ridge strengths tried by GCV, relative to the mean squared singular value of the system.
 RIDGE_GRID = np.logspace(-9, 0, 19)
+
+
+@dataclass
+class SearchState:
+    """Where the greedy search of `lincomb_sample_ids` stood after a whole iteration.
+
+    The search for ``count`` samples passes through the same iterations as the search for any
+    smaller count up to the last whole iteration of the smaller one (an iteration's pool size
+    depends on the samples still to take), so a search resumed from this state makes exactly
+    the choices of a search from the start. ``key`` identifies the matrix, initial ids, ``eps``
+    and ``batch`` it belongs to.
+    """
+
+    key: tuple
+    minv: NDArray
+    order: list[int]
 
 
 def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), eps: float = 1e-6,
@@ -73,6 +92,19 @@ def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), e
     ndarray
         ``(count,)`` distinct ids, ``initial`` first, then in order of choice.
     """
+    return lincomb_search(matrix, count, initial, eps, batch)[0]
+
+
+def lincomb_search(matrix: ArrayLike, count: int, initial: ArrayLike = (), eps: float = 1e-6,
+                   batch: int = 64, resume: SearchState | None = None,
+                   key: Hashable = None) -> tuple[NDArray, SearchState]:
+    """`lincomb_sample_ids`, resumable: the ids and the `SearchState` a larger count can resume.
+
+    ``resume``, a state of a search with the same ``key`` (a name of ``matrix`` chosen by the
+    caller), ``initial``, ``eps`` and ``batch`` holding at most ``count`` ids, continues that
+    search instead of starting again; the ids are those of a search from the start (the state is
+    taken where every iteration before it was a whole one, see `SearchState`).
+    """
     X = np.asarray(matrix, dtype=np.float64)
     X = X / np.maximum(np.sqrt(np.mean(X**2, axis=1, keepdims=True)), 1e-300)
     n_mat, n = X.shape
@@ -80,30 +112,38 @@ def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), e
     count = int(count)
     if count > n or count < len(initial):
         raise BRDFValueError(f"cannot choose {count} of {n} samples with {len(initial)} fixed ones")
+    full_key = (key, tuple(initial), float(eps), int(batch))
     scale = float(np.mean(np.sum(X**2, axis=0))) or 1.0
-    minv = np.eye(n_mat) / (eps * scale)
     chosen = np.zeros(n, dtype=bool)
     order: list[int] = []
-    version = 0
+    if resume is not None and resume.key == full_key and len(resume.order) <= count:
+        minv = resume.minv.copy()
+        order = list(resume.order)
+        chosen[order] = True
+        initial = []
+    else:
+        minv = np.eye(n_mat) / (eps * scale)
 
     def take(j: int) -> None:
-        nonlocal minv, version
+        nonlocal minv
         c = X[:, j]
         u = minv @ c
         minv -= np.outer(u, u) / (1.0 + float(c @ u))
         chosen[j] = True
         order.append(j)
-        version += 1
 
     for j in initial:
         if not chosen[j]:
             take(j)
     # iterations: refresh every leverage (one product with the whole matrix), then pick the next
     # ``batch`` samples by exact sequential greedy steps within the best ``8 * batch`` candidates
+    state = SearchState(full_key, minv.copy(), list(order))
     while len(order) < count:
+        b = min(int(batch), count - len(order))
+        if b < int(batch):  # a partial iteration: a larger count would not make it
+            state = SearchState(full_key, minv.copy(), list(order))
         lev = np.einsum("ij,ij->j", X, minv @ X)
         lev[chosen] = -np.inf
-        b = min(int(batch), count - len(order))
         pool_size = min(8 * b, int((~chosen).sum()))
         pool = np.argpartition(-lev, pool_size - 1)[:pool_size]
         Xp, levp = X[:, pool], lev[pool]
@@ -115,7 +155,39 @@ def lincomb_sample_ids(matrix: ArrayLike, count: int, initial: ArrayLike = (), e
             levp = levp - (u @ Xp) ** 2 / d
             levp[k] = -np.inf
             take(int(pool[k]))
-    return np.asarray(order, dtype=np.int64)
+        if b == int(batch):
+            state = SearchState(full_key, minv.copy(), list(order))
+    return np.asarray(order, dtype=np.int64), state
+
+
+#: Resumable searches kept per process (`resumable_sample_ids`), about 180 kB each.
+SEARCH_CACHE_SIZE = 200
+_SEARCHES: OrderedDict[tuple, tuple[object, SearchState]] = OrderedDict()
+
+
+def resumable_sample_ids(owner: object, key: Hashable, matrix: Callable[[], ArrayLike], count: int,
+                         initial: ArrayLike) -> NDArray:
+    """`lincomb_sample_ids` on ``matrix()``, resumed from this process's last search of ``key``.
+
+    The experiment asks the same database without the same query for 297, 466, ... 2007
+    samples; each search passes through the smaller ones' iterations (`SearchState`), so the
+    furthest state reached for ``(owner, key)`` is kept (``owner``, the object the matrix is
+    made from, is held so that a new object with a recycled ``id`` is not mistaken for it) and a
+    larger count continues from it. The ids are those of a search from the start.
+    """
+    cache_key = (id(owner), key)
+    hit = _SEARCHES.get(cache_key)
+    resume = None
+    if hit is not None and hit[0] is owner:
+        _SEARCHES.move_to_end(cache_key)
+        resume = hit[1]
+    ids, state = lincomb_search(matrix(), count, initial, resume=resume, key=key)
+    if resume is None or state.key != resume.key or len(state.order) >= len(resume.order):
+        _SEARCHES[cache_key] = (owner, state)
+        _SEARCHES.move_to_end(cache_key)
+    while len(_SEARCHES) > SEARCH_CACHE_SIZE:
+        _SEARCHES.popitem(last=False)
+    return ids
 
 
 def lincomb_positions(library: TemplateLibrary, count: int, exclude: str | list[str] | None = None,
@@ -123,13 +195,15 @@ def lincomb_positions(library: TemplateLibrary, count: int, exclude: str | list[
     """The lin.comb. sample set of ``count`` samples in the aligned frame, ``(count, 4)``.
 
     ``initial_positions`` (aligned frame) are included first; by default the 48 alignment samples.
+    Searches resume across counts (`resumable_sample_ids`).
     """
     if initial_positions is None:
         initial_positions = alignment_slice_positions()
     keep = ~library.exclude_mask(exclude)
     init = np.unique(reciprocal_sample_id(initial_positions), return_index=True)
     init_ids = reciprocal_sample_id(initial_positions)[np.sort(init[1])]
-    ids = lincomb_sample_ids(library.luminance[keep], count, init_ids)
+    ids = resumable_sample_ids(library, ("lincomb", tuple(np.flatnonzero(keep))),
+                               lambda: library.luminance[keep], count, init_ids)
     return _RP[ids]
 
 
