@@ -28,6 +28,7 @@ Reconstruction: thin-plate splines from the measured pattern (`brdfval.reconstru
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +66,10 @@ _RP = reciprocal_positions()
 #: the first implementation's own arithmetic: far above the rounding differences of the fast
 #: paths (about 1e-12 relative, `benchmarks/bench_methods.py --check`), far below real gaps.
 TIE_TOLERANCE = 1e-6
+
+#: Cardinal-spline updates of a subspace's reconstruction before it is solved afresh (rounding
+#: from the updates stays far below `TIE_TOLERANCE`).
+RESYNC = 32
 
 
 def grid_positions() -> NDArray:
@@ -138,6 +143,7 @@ class _Subspace2D:
         self.R = np.zeros((cap, cap))
         self.z1 = np.zeros(cap)
         self.n = 0
+        self._cardinal: tuple[int, NDArray] | None = None
 
     def _grow(self, need: int) -> None:
         cap = max(2 * len(self.nodes), need)
@@ -166,16 +172,12 @@ class _Subspace2D:
             self.z1[n] = (1.0 - lv @ self.z1[:n]) / d
             self.n = n + 1
 
-    def reconstruct(self, truth: NDArray) -> NDArray:
-        """Spline through ``truth`` at the taken nodes, at every node of the subspace ``(m, C)``."""
+    def _kernel_sum(self, w: NDArray) -> NDArray:
+        """``sum_j w_j K(x, x_j)`` at every node, ``(m, C)`` for ``w`` ``(n, C)``."""
         n = self.n
-        nodes = self.nodes[:n]
-        R, z1 = self.R[:n, :n], self.z1[:n]
-        zy = R @ truth[nodes]
-        c = (z1 @ zy) / (z1 @ z1)
-        w = R.T @ (zy - np.outer(z1, c))
         if n <= FFT_THRESHOLD:
-            return self.rows[:n].T @ w + c
+            return self.rows[:n].T @ w
+        nodes = self.nodes[:n]
         C = w.shape[1]
         image = np.zeros((C, N_PHI * N_PHI))
         image[:, self.flat[nodes]] = w.T
@@ -185,7 +187,30 @@ class _Subspace2D:
                                s=(N_PHI, N_PHI)).reshape(C, -1)
         if self.kind == "diagonal":
             out = out[:, self.flat]
-        return out.T + c
+        return out.T
+
+    def reconstruct(self, truth: NDArray) -> NDArray:
+        """Spline through ``truth`` at the taken nodes, at every node of the subspace ``(m, C)``."""
+        n = self.n
+        R, z1 = self.R[:n, :n], self.z1[:n]
+        zy = R @ truth[self.nodes[:n]]
+        c = (z1 @ zy) / (z1 @ z1)
+        return self._kernel_sum(R.T @ (zy - np.outer(z1, c))) + c
+
+    def cardinal(self) -> NDArray:
+        """``(m, 1)``: the spline that is 1 at the node taken last and 0 at the others.
+
+        Splines are linear in the values: a spline through ``S`` plus ``(y_new - f(x_new))``
+        times this one is the spline through ``S`` and the new node, for any material.
+        """
+        n = self.n
+        if self._cardinal is None or self._cardinal[0] != n:
+            R, z1 = self.R[:n, :n], self.z1[:n]
+            zy = np.zeros(n)
+            zy[n - 1] = R[n - 1, n - 1]  # R e_last: R is lower triangular
+            c = (z1[n - 1] * zy[n - 1]) / (z1 @ z1)
+            self._cardinal = (n, self._kernel_sum((R.T @ (zy - c * z1))[:, None]) + c)
+        return self._cardinal[1]
 
 
 def _reference_error(library: TemplateLibrary, m: int, sub, taken: NDArray) -> NDArray:
@@ -209,6 +234,20 @@ def _reference_error(library: TemplateLibrary, m: int, sub, taken: NDArray) -> N
     return e
 
 
+@dataclass
+class _Material:
+    """One candidate's cached state in `_ErrorCache`: per sample and per subspace."""
+
+    err: NDArray  # (29161,) error at every sample, taken ones -inf
+    stamp: NDArray  # subspace version each subspace's errors belong to
+    exact: NDArray  # whether a subspace's errors are the reference arithmetic's
+    smax: NDArray  # largest error per subspace
+    sarg: NDArray  # its sample id
+    truth: dict  # subspace -> (m, 3) values
+    recon: dict  # subspace -> (m, 3) spline reconstruction
+    updates: NDArray  # cardinal updates since the last fresh solve, per subspace
+
+
 class _ErrorCache:
     """Per-material reconstruction error at every reciprocal sample, re-solved per stale subspace.
 
@@ -228,8 +267,7 @@ class _ErrorCache:
         self.systems = {s.index: _Subspace2D(s, kernels) for s in self.subs if s.kind in ("diagonal", "full")}
         self.version = np.zeros(len(self.subs), dtype=np.int64)
         self.taken = np.zeros(N_RECIPROCAL_SAMPLES, dtype=bool)
-        # per material: errors (29161,), version stamp, whether exact, max and argmax per subspace
-        self.cache: dict[int, tuple[NDArray, NDArray, NDArray, NDArray, NDArray]] = {}
+        self.cache: dict[int, _Material] = {}
         self.reference_calls = 0
 
     def add(self, ids: NDArray) -> None:
@@ -242,36 +280,53 @@ class _ErrorCache:
                 self.systems[int(s)].add(self.node_of[ids[subs == s]])
 
     def errors(self, m: int) -> NDArray:
-        """Material ``m``'s error at every sample (taken ones ``-inf``), stale subspaces re-solved."""
+        """Material ``m``'s error at every sample (taken ones ``-inf``), stale subspaces re-solved.
+
+        A subspace one sample behind is brought up to date with that sample's cardinal spline
+        (`_Subspace2D.cardinal`, shared by every material); after `RESYNC` such updates, or
+        further behind, it is solved afresh.
+        """
         entry = self.cache.get(m)
         if entry is None:
             n_sub = len(self.subs)
-            entry = (np.zeros(N_RECIPROCAL_SAMPLES), np.full(n_sub, -1), np.zeros(n_sub, dtype=bool),
-                     np.zeros(n_sub), np.zeros(n_sub, dtype=np.int64))
+            entry = _Material(np.zeros(N_RECIPROCAL_SAMPLES), np.full(n_sub, -1), np.zeros(n_sub, dtype=bool),
+                              np.zeros(n_sub), np.zeros(n_sub, dtype=np.int64), {}, {},
+                              np.zeros(n_sub, dtype=np.int64))
             self.cache[m] = entry
-        err, stamp, exact, smax, sarg = entry
+        err, stamp = entry.err, entry.stamp
         for s in np.flatnonzero(stamp != self.version):
             sub = self.subs[s]
             system = self.systems.get(int(s))
             if system is None or system.n == 0:
                 e = _reference_error(self.library, m, sub, self.taken)
-                exact[s] = True
+                entry.exact[s] = True
             else:
-                truth = self.library.samples[m, sub.sample_ids]
-                d = system.reconstruct(truth) - truth
+                truth = entry.truth.get(s)
+                if truth is None:
+                    truth = entry.truth[s] = self.library.samples[m, sub.sample_ids]
+                recon = entry.recon.get(s)
+                if recon is not None and stamp[s] == self.version[s] - 1 and entry.updates[s] < RESYNC:
+                    last = system.nodes[system.n - 1]
+                    recon += system.cardinal() * (truth[last] - recon[last])
+                    entry.updates[s] += 1
+                else:
+                    recon = entry.recon[s] = system.reconstruct(truth)
+                    entry.updates[s] = 0
+                d = recon - truth
                 e = np.einsum("ij,ij->i", d, d) / 3.0
                 e[system.nodes[: system.n]] = -np.inf
-                exact[s] = False
+                entry.exact[s] = False
             err[sub.sample_ids] = e
             i = int(np.argmax(e))
-            smax[s], sarg[s] = e[i], sub.sample_ids[i]
+            entry.smax[s], entry.sarg[s] = e[i], sub.sample_ids[i]
             stamp[s] = self.version[s]
         return err
 
     def argmax(self, m: int) -> int:
         """The sample with material ``m``'s largest error (lowest id among equal ones), as before."""
         err = self.errors(m)
-        _, _, exact, smax, sarg = self.cache[m]
+        entry = self.cache[m]
+        exact, smax, sarg = entry.exact, entry.smax, entry.sarg
         top = float(smax.max())
         limit = top - TIE_TOLERANCE * abs(top)
         near = np.flatnonzero(smax >= limit)
@@ -432,12 +487,15 @@ def proposed2_steps(
     cache.add(np.asarray(ids))
     history: list[str] = []
     controller = ThreadpoolController()
+    # tiny solves: BLAS threads would only contend; where every pool already runs one thread (the
+    # experiment's workers), the per-step limit would cost more than the step's own work
+    single = all(info.get("num_threads", 1) == 1 for info in controller.info())
     matcher = _Matcher(library, count, mask)
     matcher.add(np.asarray(ids), lum)
     query_positions = rotate_positions(_RP, shift)  # every sample in the query's frame, once
     weights = LUMINANCE_WEIGHTS.reshape(1, 3)
     while len(ids) < count:
-        with controller.limit(limits=1):  # tiny solves: BLAS threads would only contend
+        with contextlib.nullcontext() if single else controller.limit(limits=1):
             m = matcher.best()
             history.append(library.names[m])
             k = min(batch, count - len(ids))
