@@ -17,11 +17,23 @@ The count includes the 48 alignment samples and the 4 x 4 grids (231 distinct re
 a diagonal subspace's grid is symmetric and the elevation-0 rows are single directions), so the
 smallest possible count is 279.
 
-Speed: only the subspace that received the new sample changes ``M``'s reconstruction, so each
-material's per-sample error is cached with a version stamp per subspace and only stale
-subspaces are re-solved; switching to another material re-solves (at most) all 21 subspaces.
-``batch`` > 1 adds that many samples per step (the largest errors), a speed option; the paper's
-algorithm is ``batch = 1`` (the default).
+Speed (the paper: about 2 minutes at 1438 samples; here well under a second,
+``benchmarks/bench_methods.py``). A subspace's spline system depends only on which of its nodes
+are taken, never on the material, so it is shared by every candidate and grown by one row per
+sample (`_Subspace2D`: the inverse Cholesky factor of the kernel shifted by a constant, bordered
+in ``O(n^2)``; kernel sums by FFT above `brdfval.reconstruction.tps.FFT_THRESHOLD` samples). Only
+the subspace that received the new sample changes the chosen material's reconstruction; it is
+updated with that sample's cardinal spline (shared by every material) and re-solved after
+`RESYNC` updates or after a switch of material. The nearest material is found by a bounded search
+(`_Matcher`: a lower bound on every candidate's L1 distance carried across steps, exact distances
+only where the bound does not exclude a candidate). Both fast paths round differently from the
+direct computation (at most about 5e-10 relative on the real database); wherever the largest
+error, or the smallest distance, is within `TIE_TOLERANCE` of the next, the step is decided on the
+first implementation's own arithmetic (`_reference_error`, `brdfval.sampling.matching.
+match_distances`), so the patterns and template choices are those of the direct computation
+(``tests/sampling/test_proposed2_identical.py``, ``bench_methods.py --check``). ``batch`` > 1
+adds that many samples per step (the largest errors), a speed option; the paper's algorithm is
+``batch = 1`` (the default).
 
 Reconstruction: thin-plate splines from the measured pattern (`brdfval.reconstruction`).
 """
@@ -63,8 +75,9 @@ GRID_STEPS = (0, N_PHI // 4, N_PHI // 2, 3 * N_PHI // 4)
 _RP = reciprocal_positions()
 
 #: Relative gap below which two errors (or two match distances) count as a near tie, decided on
-#: the first implementation's own arithmetic: far above the rounding differences of the fast
-#: paths (about 1e-12 relative, `benchmarks/bench_methods.py --check`), far below real gaps.
+#: the first implementation's own arithmetic: 2000 times the largest rounding difference of the
+#: fast paths seen on the real database (5e-10 relative), below the smallest real gaps seen there
+#: (2e-6) so that such decisions stay rare.
 TIE_TOLERANCE = 1e-6
 
 #: Cardinal-spline updates of a subspace's reconstruction before it is solved afresh (rounding
@@ -81,38 +94,31 @@ def grid_positions() -> NDArray:
 
 
 class _Kernels:
-    """Kernel rows of the 2-D subspaces gathered straight from the torus kernel image.
+    """Kernel rows of the 2-D subspaces taken straight from the torus kernel image.
 
-    ``row(s, j)[x] = G(x_j - x)`` (plus the mirror term on a diagonal subspace), the same
-    arithmetic as `brdfval.reconstruction.tps.node_kernel` (so the values are bit-identical to
-    its rows) without building the ``(m, m)`` matrices.
+    ``row(j)[x] = G(x_j - x)`` (plus the mirror term ``G(x_j - sigma x)`` on a diagonal
+    subspace): the kernel image reflected and rolled to ``x_j``, the values of
+    `brdfval.reconstruction.tps.node_kernel`'s rows without building its ``(m, m)`` matrices.
     """
 
     def __init__(self) -> None:
         self.g = torus_kernel_2d()
         self.g_hat = scipy.fft.rfft2(self.g)
+        flip = -np.arange(N_PHI) % N_PHI
+        self.reflected = self.g[np.ix_(flip, flip)]  # G(-x) as an image
         self.coords: dict[str, tuple[NDArray, NDArray]] = {}
         for kind in ("diagonal", "full"):
             x = node_coordinates(kind)
             self.coords[kind] = (x[:, 0], x[:, 1])
+        self.flat = {kind: a * N_PHI + b for kind, (a, b) in self.coords.items()}
 
-    def rows(self, kind: str, nodes: NDArray) -> NDArray:
-        """``(len(nodes), m)`` kernel rows of ``nodes``."""
+    def row(self, kind: str, node: int) -> NDArray:
+        """``(m,)`` kernel row of ``node``."""
         a, b = self.coords[kind]
-        an, bn = a[nodes, None], b[nodes, None]
-        K = self.g[(an - a[None, :]) % N_PHI, (bn - b[None, :]) % N_PHI]
+        image = np.roll(self.reflected, (int(a[node]), int(b[node])), axis=(0, 1))
         if kind == "diagonal":
-            K = K + self.g[(an - b[None, :]) % N_PHI, (bn - a[None, :]) % N_PHI]
-        return K
-
-    def entries(self, kind: str, node: int, others: NDArray) -> NDArray:
-        """``K[node, others]``, the same values as `rows` at those columns."""
-        a, b = self.coords[kind]
-        an, bn, ao, bo = a[node], b[node], a[others], b[others]
-        K = self.g[(an - ao) % N_PHI, (bn - bo) % N_PHI]
-        if kind == "diagonal":
-            K = K + self.g[(an - bo) % N_PHI, (bn - ao) % N_PHI]
-        return K
+            return (image + image.T).ravel()[self.flat[kind]]
+        return image.ravel()
 
 
 class _Subspace2D:
@@ -158,10 +164,11 @@ class _Subspace2D:
             self._grow(self.n + len(nodes))
         for node in nodes:
             n = self.n
+            row = self.kernels.row(self.kind, int(node))
             if n < FFT_THRESHOLD:
-                self.rows[n] = self.kernels.rows(self.kind, node[None])[0]
+                self.rows[n] = row
             self.nodes[n] = node
-            kk = self.kernels.entries(self.kind, int(node), self.nodes[: n + 1]) + self.shift
+            kk = row[self.nodes[: n + 1]] + self.shift
             # bordering: L_new = [[L, 0], [l^T, d]], l = R k, d^2 = k_nn - l.l; R_new's last row
             # is [-l^T R / d, 1 / d]
             R = self.R[:n, :n]

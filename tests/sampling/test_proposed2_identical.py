@@ -297,3 +297,11 @@ def test_near_ties_are_decided_on_the_reference_values(library, tables, monkeypa
     full_matches = _counting(monkeypatch, "match_distances")
     _assert_same(library, tables[NAMES[3]], 300, exclude=NAMES[3])
     assert len(full_matches) >= 21 and len(reference) > 21 * 15
+
+
+def test_kernel_rows_are_node_kernels():
+    kernels = proposed2._Kernels()
+    for kind in ("full", "diagonal"):
+        K, _ = node_kernel(kind)
+        for j in (0, 7, 600, len(K) - 1):
+            np.testing.assert_array_equal(kernels.row(kind, j), K[j])
