@@ -93,32 +93,37 @@ def main() -> None:
     with threadpool_limits(limits=1):
         METHODS["proposed1"].select(TableMeasurer(query), context("proposed1"))  # warm the pattern cache
         for method in ("proposed1", "proposed2", "slices", "lincomb", "linbasis"):
-            times = []
+            times, cpu = [], []
             for _ in range(args.repeat):
                 lincomb_module._SEARCHES.clear()  # a fresh search
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 METHODS[method].select(TableMeasurer(query), context(method))
                 times.append(time.perf_counter() - t0)
-            rows.append((method, min(times), os.getloadavg()[0]))
+                cpu.append(time.process_time() - c0)
+            rows.append((method, min(times), min(cpu), os.getloadavg()[0]))
         smaller = max([c for c in PAPER_COUNTS if c < args.count], default=None)
         resumed = []
         if smaller is not None:
             for method in ("lincomb", "linbasis"):
                 lincomb_module._SEARCHES.clear()
                 METHODS[method].select(TableMeasurer(query), context(method, smaller))
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 METHODS[method].select(TableMeasurer(query), context(method))
-                resumed.append((method, time.perf_counter() - t0, os.getloadavg()[0]))
+                wall, cpu_s = time.perf_counter() - t0, time.process_time() - c0
+                resumed.append((method, wall, cpu_s, os.getloadavg()[0]))
     print(f"selection time at {args.count} samples, query {args.query}, one BLAS thread "
           f"(shared 2-core machine, load average in brackets):")
-    print(f"{'method':<10} {'seconds':>8} {'[load]':>7} {'target':>7} {'before':>15} {'paper':>8}")
-    for method, secs, load in rows:
+    print(f"{'method':<10} {'seconds':>8} {'CPU s':>7} {'[load]':>7} {'target':>7} {'before':>15} "
+          f"{'paper':>8}")
+    for method, secs, cpu_s, load in rows:
         ok = "ok" if secs < TARGET[method] else "MISSED"
-        print(f"{method:<10} {secs:>8.3f} {f'[{load:.1f}]':>7} {TARGET[method]:>7g} {BEFORE[method]:>15} "
-              f"{PAPER[method]:>8}  {ok}")
-    for method, secs, load in resumed:
-        print(f"{method + '*':<10} {secs:>8.3f} {f'[{load:.1f}]':>7}  (* resumed from this process's "
-              f"search for {smaller})")
+        print(f"{method:<10} {secs:>8.3f} {cpu_s:>7.3f} {f'[{load:.1f}]':>7} {TARGET[method]:>7g} "
+              f"{BEFORE[method]:>15} {PAPER[method]:>8}  {ok}")
+    for method, secs, cpu_s, load in resumed:
+        print(f"{method + '*':<10} {secs:>8.3f} {cpu_s:>7.3f} {f'[{load:.1f}]':>7}  (* resumed from this "
+              f"process's search for {smaller})")
+    print("(seconds: wall clock, the figure compared; CPU s: this process's CPU time, less sensitive "
+          "to load)")
 
     if args.check:
         reference = _reference_module()

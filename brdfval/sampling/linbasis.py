@@ -65,10 +65,26 @@ DEFAULT_COMPONENTS = 128
 
 _RP = reciprocal_positions()
 _CACHE: OrderedDict[tuple, tuple[TemplateLibrary, NDArray]] = OrderedDict()
+_ROWS: dict[str, tuple[TemplateLibrary, NDArray]] = {}
 
 
 def _excluded(exclude: str | list[str] | tuple[str, ...] | None) -> tuple[str, ...]:
     return tuple(sorted([exclude] if isinstance(exclude, str) else list(exclude or [])))
+
+
+def _unit_rms_rows(library: TemplateLibrary) -> NDArray:
+    """Every material's R, G and B rows ``(3N, 29161)``, each scaled to unit RMS (kept for one library).
+
+    Row by row the same values as scaling the rows of the materials kept, so a basis made from
+    these rows is the one made from the kept materials' own (each row's scale is its own).
+    """
+    hit = _ROWS.get("rows")
+    if hit is not None and hit[0] is library:
+        return hit[1]
+    rows = np.moveaxis(library.samples, 2, 1).reshape(-1, N_RECIPROCAL_SAMPLES)
+    rows /= np.maximum(np.sqrt(np.mean(rows**2, axis=1, keepdims=True)), 1e-300)
+    _ROWS["rows"] = (library, rows)
+    return rows
 
 
 def linbasis_basis(library: TemplateLibrary, components: int = DEFAULT_COMPONENTS,
@@ -87,8 +103,7 @@ def linbasis_basis(library: TemplateLibrary, components: int = DEFAULT_COMPONENT
         raise BRDFValueError("linbasis has no database material left after the exclusion")
     if int(components) < 1:
         raise BRDFValueError(f"linbasis needs at least one basis component, got {components}")
-    rows = np.moveaxis(library.samples[keep], 2, 1).reshape(-1, N_RECIPROCAL_SAMPLES)  # (3M, n_s)
-    rows = rows / np.maximum(np.sqrt(np.mean(rows**2, axis=1, keepdims=True)), 1e-300)
+    rows = _unit_rms_rows(library)[np.repeat(keep, 3)]  # (3M, n_s)
     gram = rows @ rows.T
     evals, evecs = np.linalg.eigh(gram)
     order = np.argsort(evals)[::-1]
