@@ -37,10 +37,10 @@ __all__ = ["main"]
 PAPER = {"proposed1": "2 s", "proposed2": "~2 min", "slices": "8 s", "lincomb": "~1 day", "linbasis": "-"}
 TARGET = {"proposed1": 0.05, "proposed2": 1.0, "slices": 1.0, "lincomb": 600.0, "linbasis": 600.0}
 #: Before the speed-up (commit bfa675b), query m072_fabric107, 1438 samples, one BLAS thread, on
-#: the shared 2-core machine (load average 4.2-4.6); linbasis was not benchmarked then (its fresh
-#: search is the same computation as before).
+#: the shared 2-core machine (load average 4.2-4.6); linbasis was measured later, with bfa675b's
+#: code, at load 6.7, where wall clock was about 5 times its CPU time (0.87 s).
 BEFORE = {"proposed1": "0.016 s [4.2]", "proposed2": "2.41 s [4.2]", "slices": "0.19 s [4.2]",
-          "lincomb": "1.29 s [4.6]", "linbasis": "-"}
+          "lincomb": "1.29 s [4.6]", "linbasis": "4.42 s [6.7]"}
 PAPER_COUNTS = (297, 466, 911, 1438, 2007)
 
 
