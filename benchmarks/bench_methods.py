@@ -12,9 +12,10 @@ Run: ``.venv/bin/python benchmarks/bench_methods.py [--db DIR] [--count 1438] [-
 [--check K]``. The built-in 150-material database is used (built when missing). proposed1 is
 timed after its chosen template's adaptive pattern is in the cache (the paper's patterns are
 precomputed as well); the library construction (aligning the database, once per session) is timed
-separately. lin.comb. and linbasis are timed on a fresh search and, separately, resumed from
-this process's search of the next smaller paper count (as ``brdfval sample --count 297 ... 2007``
-and the experiment's workers ask them).
+separately. lin.comb. and linbasis are timed on a fresh search (linbasis making its basis; its
+rows scaled once per library are kept, like the library) and, separately, resumed from this
+process's search of the next smaller paper count (as ``brdfval sample --count 297 ... 2007`` and
+the experiment's workers ask them).
 
 ``--check K`` also runs proposed2 and the verbatim copy of its first implementation
 (``tests/sampling/test_proposed2_identical.py``) at 2007 samples on every K-th database material
@@ -37,10 +38,10 @@ __all__ = ["main"]
 PAPER = {"proposed1": "2 s", "proposed2": "~2 min", "slices": "8 s", "lincomb": "~1 day", "linbasis": "-"}
 TARGET = {"proposed1": 0.05, "proposed2": 1.0, "slices": 1.0, "lincomb": 600.0, "linbasis": 600.0}
 #: Before the speed-up (commit bfa675b), query m072_fabric107, 1438 samples, one BLAS thread, on
-#: the shared 2-core machine (load average 4.2-4.6); linbasis was measured later, with bfa675b's
-#: code, at load 6.7, where wall clock was about 5 times its CPU time (0.87 s).
+#: the shared 2-core machine (load average 4.2-4.6); linbasis was measured later with bfa675b's
+#: code (load 4.8, its basis computed, as here).
 BEFORE = {"proposed1": "0.016 s [4.2]", "proposed2": "2.41 s [4.2]", "slices": "0.19 s [4.2]",
-          "lincomb": "1.29 s [4.6]", "linbasis": "4.42 s [6.7]"}
+          "lincomb": "1.29 s [4.6]", "linbasis": "1.23 s [4.8]"}
 PAPER_COUNTS = (297, 466, 911, 1438, 2007)
 
 
@@ -69,6 +70,7 @@ def main() -> None:
     from brdfval.data.database.store import load_database
     from brdfval.databases import default_database
     from brdfval.sampling import METHODS, MethodContext, make_parameters
+    from brdfval.sampling import linbasis as linbasis_module
     from brdfval.sampling import lincomb as lincomb_module
     from brdfval.sampling.measurement import TableMeasurer, run_steps
     from brdfval.sampling.proposed2 import proposed2_steps
@@ -95,7 +97,8 @@ def main() -> None:
         for method in ("proposed1", "proposed2", "slices", "lincomb", "linbasis"):
             times, cpu = [], []
             for _ in range(args.repeat):
-                lincomb_module._SEARCHES.clear()  # a fresh search
+                lincomb_module._SEARCHES.clear()  # a fresh search, linbasis's basis made again
+                linbasis_module._CACHE.clear()
                 t0, c0 = time.perf_counter(), time.process_time()
                 METHODS[method].select(TableMeasurer(query), context(method))
                 times.append(time.perf_counter() - t0)
@@ -106,6 +109,7 @@ def main() -> None:
         if smaller is not None:
             for method in ("lincomb", "linbasis"):
                 lincomb_module._SEARCHES.clear()
+                linbasis_module._CACHE.clear()
                 METHODS[method].select(TableMeasurer(query), context(method, smaller))
                 t0, c0 = time.perf_counter(), time.process_time()
                 METHODS[method].select(TableMeasurer(query), context(method))
