@@ -45,7 +45,7 @@ from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
 from brdfval.reconstruction import assemble_table
-from brdfval.sampling.lincomb import lincomb_sample_ids, ridge_gcv
+from brdfval.sampling.lincomb import lincomb_sample_ids, resumable_sample_ids, ridge_gcv
 from brdfval.sampling.measurement import SamplingResult, Steps, make_result, rotate_positions
 from brdfval.sampling.method import MethodContext, SamplingMethod
 from brdfval.sampling.templates import TemplateLibrary
@@ -65,10 +65,26 @@ DEFAULT_COMPONENTS = 128
 
 _RP = reciprocal_positions()
 _CACHE: OrderedDict[tuple, tuple[TemplateLibrary, NDArray]] = OrderedDict()
+_ROWS: dict[str, tuple[TemplateLibrary, NDArray]] = {}
 
 
 def _excluded(exclude: str | list[str] | tuple[str, ...] | None) -> tuple[str, ...]:
     return tuple(sorted([exclude] if isinstance(exclude, str) else list(exclude or [])))
+
+
+def _unit_rms_rows(library: TemplateLibrary) -> NDArray:
+    """Every material's R, G and B rows ``(3N, 29161)``, each scaled to unit RMS (kept for one library).
+
+    Row by row the same values as scaling the rows of the materials kept, so a basis made from
+    these rows is the one made from the kept materials' own (each row's scale is its own).
+    """
+    hit = _ROWS.get("rows")
+    if hit is not None and hit[0] is library:
+        return hit[1]
+    rows = np.moveaxis(library.samples, 2, 1).reshape(-1, N_RECIPROCAL_SAMPLES)
+    rows /= np.maximum(np.sqrt(np.mean(rows**2, axis=1, keepdims=True)), 1e-300)
+    _ROWS["rows"] = (library, rows)
+    return rows
 
 
 def linbasis_basis(library: TemplateLibrary, components: int = DEFAULT_COMPONENTS,
@@ -87,8 +103,7 @@ def linbasis_basis(library: TemplateLibrary, components: int = DEFAULT_COMPONENT
         raise BRDFValueError("linbasis has no database material left after the exclusion")
     if int(components) < 1:
         raise BRDFValueError(f"linbasis needs at least one basis component, got {components}")
-    rows = np.moveaxis(library.samples[keep], 2, 1).reshape(-1, N_RECIPROCAL_SAMPLES)  # (3M, n_s)
-    rows = rows / np.maximum(np.sqrt(np.mean(rows**2, axis=1, keepdims=True)), 1e-300)
+    rows = _unit_rms_rows(library)[np.repeat(keep, 3)]  # (3M, n_s)
     gram = rows @ rows.T
     evals, evecs = np.linalg.eigh(gram)
     order = np.argsort(evals)[::-1]
@@ -120,7 +135,9 @@ def linbasis_steps(library: TemplateLibrary, count: int, exclude: str | list[str
     init = reciprocal_sample_id(align_al)
     init = init[np.sort(np.unique(init, return_index=True)[1])]
     basis = linbasis_basis(library, components, exclude)
-    ids = linbasis_sample_ids(basis, count, init)
+    # the basis is one per (library, exclusion, components): searches resume across counts
+    ids = resumable_sample_ids(library, ("linbasis", _excluded(exclude), int(components)), lambda: basis,
+                               count, init)
     rest_q = rotate_positions(_RP[ids[len(init):]], shift)
     v_rest = yield rest_q
     return make_result(
