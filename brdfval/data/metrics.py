@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions
 from brdfval.data.table import BRDFTable
 
-__all__ = ["psnr", "psnr_many", "instability", "squared_error_per_sample", "CHANNEL_HANDLING"]
+__all__ = ["psnr", "psnr_at_samples", "psnr_many", "instability", "squared_error_per_sample", "CHANNEL_HANDLING"]
 
 CHANNEL_HANDLING = "mean over RGB of the squared error"
 
@@ -52,12 +52,27 @@ def psnr(reference: BRDFTable | NDArray, estimate: BRDFTable | NDArray) -> float
     float
         ``10 log10(n_s / SSE)``; ``inf`` when the two agree exactly.
     """
+    return psnr_at_samples(_reciprocal_values(reference), _reciprocal_values(estimate))
+
+
+def psnr_at_samples(reference: NDArray, estimate: NDArray) -> float:
+    """`psnr` from values at the 29,161 reciprocal samples, ``(C, 29161)`` each (channels first).
+
+    The same arithmetic as `psnr` on the tables these values come from (which calls it), for
+    callers that hold reconstructions per reciprocal sample
+    (`brdfval.reconstruction.reconstruct_samples`) and need not assemble a table to score one.
+    """
+    reference = np.ascontiguousarray(reference, dtype=np.float64)
+    estimate = np.ascontiguousarray(estimate, dtype=np.float64)
+    if reference.shape != estimate.shape or reference.shape[-1] != N_RECIPROCAL_SAMPLES:
+        raise ValueError(f"psnr_at_samples needs two (C, {N_RECIPROCAL_SAMPLES}) arrays, got "
+                         f"{reference.shape} and {estimate.shape}")
     with np.errstate(over="ignore", invalid="ignore"):
-        sse = float(np.sum(squared_error_per_sample(reference, estimate)))
+        sse = float(np.sum(np.mean((reference - estimate) ** 2, axis=-2)))
     if sse == 0.0:
         return float("inf")
     if not np.isfinite(sse):  # squares beyond float64 (values near 1e154 and up): in logarithms
-        return _psnr_scaled(_reciprocal_values(reference), _reciprocal_values(estimate))
+        return _psnr_scaled(reference, estimate)
     return 10.0 * np.log10(N_RECIPROCAL_SAMPLES / sse)
 
 

@@ -9,6 +9,10 @@ adaptively on the query's own sweeps, and the same budget convention, ``budget``
 the best PSNR. The gap oracle - proposed1 measures how much a better choice of template could gain
 (the paper: about 1 dB).
 
+Each candidate is scored from its reconstruction at the 29,161 reciprocal samples
+(`brdfval.reconstruction.reconstruct_samples`, `brdfval.data.metrics.psnr_at_samples`): the PSNR
+of the assembled table, bit for bit, without assembling it (a third of a candidate's time).
+
 ``candidates`` limits the search to the nearest materials by proposed1's matching distance (each
 candidate costs one full reconstruction); ``None`` searches every material, as the paper did.
 """
@@ -19,10 +23,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from brdfval.data.metrics import psnr
+from brdfval.data.metrics import psnr_at_samples
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
-from brdfval.reconstruction import reconstruct
+from brdfval.reconstruction import merge_duplicates, reconstruct_samples
+from brdfval.reconstruction.subspaces import sample_values
 from brdfval.sampling.adaptive import ADAPTIVE_PATTERN, AdaptiveParameters
 from brdfval.sampling.measurement import Measurer, SamplingResult, make_result, rotate_positions
 from brdfval.sampling.method import MethodContext, SamplingMethod
@@ -54,12 +59,14 @@ def oracle_pattern(
     order = [int(i) for i in np.argsort(dist, kind="stable") if np.isfinite(dist[i])]
     if candidates is not None:
         order = order[: max(1, int(candidates))]
+    truth = sample_values(query.values).T
     best = (-np.inf, None, None)
     scores: dict[str, float] = {}
     for i in order:
         full_al = compose_budget(initial_al, library.template_positions(i, count), total)
         full_q = rotate_positions(full_al, shift)
-        score = psnr(query, reconstruct(full_q, query.at(full_q)))
+        ids, values = merge_duplicates(full_q, query.at(full_q))
+        score = psnr_at_samples(truth, reconstruct_samples(ids, values).T)
         scores[library.names[i]] = round(float(score), 4)
         if score > best[0]:
             best = (score, i, full_q)

@@ -43,3 +43,20 @@ def test_instability_hand_computed():
     assert instability([40.0, 41.0, 42.0], [38.0, 39.0, 40.0]) == pytest.approx(0.0)
     with pytest.raises(ValueError, match="equal-length"):
         instability([1.0], [1.0, 2.0])
+
+
+def test_psnr_at_samples_is_psnr_of_the_assembled_tables():
+    from brdfval.data.metrics import psnr_at_samples
+    from brdfval.reconstruction.subspaces import assemble_table, sample_values
+
+    rng = np.random.default_rng(7)
+    truth = rng.lognormal(size=(29161, 3))
+    estimate = truth * rng.normal(1.0, 0.05, size=truth.shape)
+    tables = assemble_table(truth), assemble_table(estimate)
+    assert psnr_at_samples(truth.T, estimate.T) == psnr(*tables)  # bit for bit
+    np.testing.assert_array_equal(sample_values(tables[0]), truth)
+    assert psnr_at_samples(truth.T, truth.T) == float("inf")
+    huge = truth.T * 1e200
+    assert np.isfinite(psnr_at_samples(huge, huge * 1.01))  # squares overflow: scored in logarithms
+    with pytest.raises(ValueError, match="29161"):
+        psnr_at_samples(truth.T[:, :100], estimate.T[:, :100])
