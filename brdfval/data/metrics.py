@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions
 from brdfval.data.table import BRDFTable
 
-__all__ = ["psnr", "psnr_at_samples", "psnr_many", "instability", "squared_error_per_sample", "CHANNEL_HANDLING"]
+__all__ = ["psnr", "psnr_at_samples", "psnr_many", "instability", "squared_error_per_sample",
+           "CHANNEL_HANDLING"]
 
 CHANNEL_HANDLING = "mean over RGB of the squared error"
 
