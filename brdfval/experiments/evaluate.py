@@ -51,6 +51,7 @@ import dataclasses
 import datetime as _dt
 import functools
 import hashlib
+import heapq
 import io
 import json
 import math
@@ -61,8 +62,8 @@ import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures import as_completed as futures_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
+from concurrent.futures import wait as futures_wait
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -101,6 +102,9 @@ __all__ = [
     "SCORE_MODULES",
     "RESULTS_MARKER",
     "RESULTS_FORMAT",
+    "SCHEDULES",
+    "GRANULARITIES",
+    "simulate_schedule",
 ]
 
 CSV_COLUMNS = ("material", "category", "method", "count", "psnr", "seconds", "status", "error")
@@ -137,6 +141,14 @@ class EvaluateConfig:
         Local worker processes (1 = in this process).
     scheduler
         Address of a running Dask scheduler (``tcp://host:port``); overrides ``workers``.
+    schedule
+        ``graph`` (default): a task starts as soon as the shared patterns it reads exist, the
+        most urgent first; ``phases``: every shared pattern first, then the tasks in the plan's
+        order (`SCHEDULES`). Results are the same; only the order and so the wall time differ.
+    granularity
+        How tasks are grouped into what one worker runs at a time (`GRANULARITIES`): ``auto``
+        (default) one unit per method and material over its counts, cut where many workers
+        would otherwise wait for a long unit.
     """
 
     db: str
@@ -148,6 +160,8 @@ class EvaluateConfig:
     parameters: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     workers: int = 2
     scheduler: str | None = None
+    schedule: str = "graph"
+    granularity: str = "auto"
 
     def method_parameters(self, method: str) -> Any:
         """The parameters of ``method`` in this run (an instance of its parameters dataclass)."""
@@ -157,7 +171,14 @@ class EvaluateConfig:
 
 @dataclass
 class RunStats:
-    """What a run did: tasks executed now, found in the cache, failed; seconds of wall time."""
+    """What a run did: tasks executed now, found in the cache, failed; seconds of wall time.
+
+    ``shared_seconds`` is the wall time until the last shared pattern was stored (0 when none was
+    computed) and ``task_seconds`` the rest of the run: with the ``graph`` schedule per-material
+    tasks run during the first part too. ``shared_work_seconds`` and ``task_work_seconds`` are
+    the workers' seconds summed (work, not wall time); ``slots`` the tasks run at once, ``units``
+    what the per-material tasks were grouped into.
+    """
 
     executed: int = 0
     cached: int = 0
@@ -166,6 +187,10 @@ class RunStats:
     wall_seconds: float = 0.0
     shared_seconds: float = 0.0
     task_seconds: float = 0.0
+    shared_work_seconds: float = 0.0
+    task_work_seconds: float = 0.0
+    slots: int = 1
+    units: int = 0
     executed_keys: list[str] = field(default_factory=list)
 
 
@@ -246,7 +271,6 @@ def _select_and_score(payload: dict[str, Any]) -> tuple[Any, Any, float]:
     return result.pattern, method.reconstruct(result, context), seconds
 
 
-@_one_blas_thread
 def _run_task(payload: dict[str, Any]) -> dict[str, Any]:
     """One (method, count, material): select, reconstruct, score; writes the pattern and record."""
     record = {k: payload[k] for k in ("key", "method", "count", "material", "category")}
@@ -268,11 +292,27 @@ def _run_task(payload: dict[str, Any]) -> dict[str, Any]:
     return record
 
 
+@_one_blas_thread
+def _run_unit(payload: dict[str, Any]) -> dict[str, Any]:
+    """Tasks of one method and material (one or more counts) in turn, in one worker: what the method
+    keeps per material between counts (its leave-one-out basis, the query's table) is reused."""
+    return {"records": [_run_task(t) for t in payload["tasks"]]}
+
+
 # --- executors ---------------------------------------------------------------------------------
 
 
 class _Executor:
-    """Local processes, this process, or a Dask cluster, behind submit / as_completed."""
+    """Local processes, this process, or a Dask cluster, behind ``submit(fn, payload, priority)`` and
+    ``wait_first``.
+
+    ``slots`` is how many tasks run at once (the workers, or the threads of the cluster's workers
+    when it is asked); ``capacity`` how many the scheduler keeps submitted: as many as the slots
+    for local processes, whose queue is first in first out (a task submitted early could not be
+    overtaken by a more urgent one that becomes ready later), and no limit on a Dask cluster,
+    which orders what it holds by ``priority`` itself and spreads it over however many workers it
+    has.
+    """
 
     def __init__(self, workers: int, scheduler: str | None) -> None:
         self._client = None
@@ -281,38 +321,218 @@ class _Executor:
             from distributed import Client
 
             self._client = Client(scheduler)
-        elif workers > 1:
-            ctx = multiprocessing.get_context("spawn")
-            self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+            self.slots = max(1, sum(self._client.nthreads().values()))
+            self.capacity: int | None = None
+        else:
+            if workers > 1:
+                ctx = multiprocessing.get_context("spawn")
+                self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+            self.slots = self.capacity = max(1, int(workers))
         self.description = (f"dask scheduler {scheduler}" if scheduler else
                             f"{workers} local processes" if workers > 1 else "this process")
 
-    def map_unordered(self, fn: Callable, payloads: list[dict]) -> Iterable[dict]:
-        if not payloads:
-            return
+    def submit(self, fn: Callable, payload: dict, priority: int) -> Future:
         if self._client is not None:
-            from distributed import as_completed
+            return self._client.submit(fn, payload, pure=False, priority=priority)
+        if self._pool is not None:
+            return self._pool.submit(fn, payload)
+        done: Future = Future()  # in this process: run now, hand back a finished future
+        try:
+            done.set_result(fn(payload))
+        except BaseException as exc:  # re-raised by .result(), as a pool would
+            done.set_exception(exc)
+        return done
 
-            futures = [self._client.submit(fn, p, pure=False) for p in payloads]
-            for fut in as_completed(futures):
-                yield fut.result()
-        elif self._pool is not None:
-            futures = [self._pool.submit(fn, p) for p in payloads]
-            try:
-                for fut in futures_completed(futures):
-                    yield fut.result()
-            finally:
-                for fut in futures:
-                    fut.cancel()
-        else:
-            for p in payloads:
-                yield fn(p)
+    def wait_first(self, futures: Iterable[Any]) -> set[Any]:
+        """The futures of ``futures`` that are done, waiting until at least one is."""
+        if self._client is not None:
+            from distributed import wait
+
+            return set(wait(list(futures), return_when="FIRST_COMPLETED").done)
+        return set(futures_wait(list(futures), return_when=FIRST_COMPLETED).done)
 
     def close(self) -> None:
         if self._client is not None:
             self._client.close()
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+# --- the schedule --------------------------------------------------------------------------------
+
+#: Schedules of a run (`EvaluateConfig.schedule`): ``graph`` starts every task as soon as the
+#: shared patterns it reads exist, most urgent first; ``phases`` is the order of brdfval before
+#: it (every shared pattern first, then the per-material tasks one by one in the plan's order), kept
+#: to compare against.
+SCHEDULES = ("graph", "phases")
+#: How per-material tasks are grouped into the units a worker runs (`EvaluateConfig.granularity`):
+#: ``auto`` one unit per method and material over its counts, split where a unit would be a large
+#: part of a slot's share of the work (many workers); ``material`` always one per method and
+#: material; ``task`` one per method, count and material.
+GRANULARITIES = ("auto", "material", "task")
+
+#: Seconds of one task (choose + reconstruct + score) at 1000 samples on one core of the 2-core
+#: development machine: a fixed part and a part per 150 database materials. A model for ordering
+#: and cutting only (results never depend on it), from the per-task wall times of runs on database
+#: v3 (``benchmarks/bench_experiment.py`` prints the measured ones).
+_TASK_COST = {  # method: (seconds at 1000 samples, more per 150 database materials)
+    "adaptive": (1.0, 0.0), "uniform": (1.0, 0.0), "global": (1.0, 0.0), "lincomb": (0.5, 1.0),
+    "linbasis": (0.5, 1.0), "slices": (2.0, 0.0), "proposed1": (1.0, 0.5), "proposed2": (2.0, 2.0),
+    "oracle": (1.0, 2.0),
+}
+#: Seconds of a shared computation at 1000 samples, the same model: Algorithm 1 on one material,
+#: the database-wide ones (the global pattern, the uniform tuning) growing with the database.
+_SHARED_COST = {"adaptive": (2.0, 0.0), "global": (0.0, 60.0), "uniform": (0.0, 60.0)}
+#: A unit's cost target as a share of one slot's part of the run's estimated work (``auto``).
+_UNIT_SHARE = 1 / 8
+
+
+def _cost(table: Mapping[str, tuple[float, float]], name: str, samples: float, n_db: int) -> float:
+    fixed, per_db = table.get(name, (1.0, 1.0))
+    return samples / 1000 * (fixed + per_db * n_db / 150)
+
+
+@dataclass
+class _Node:
+    """One thing a worker runs: a shared computation, or a unit of per-material tasks."""
+
+    name: str
+    fn: Callable[[dict[str, Any]], dict[str, Any]]
+    payload: dict[str, Any]
+    deps: frozenset[str]
+    cost: float
+    tasks: int = 0  # per-material tasks it covers (0: a shared computation)
+
+
+def _shared_node(job: dict[str, Any], n_db: int) -> _Node:
+    samples = sum(int(a.count) for a in job["artefacts"])
+    return _Node(job["key"], _run_shared, job, frozenset(), _cost(_SHARED_COST, job["kind"], samples, n_db))
+
+
+def _units(tasks: list[dict], costs: list[float], limit: float | None) -> list[tuple[list[dict], float]]:
+    """Tasks grouped per method and material (in the plan's order), each group cut into units of
+    consecutive tasks costing at most ``limit`` (``None``: no cut); one task alone is never cut."""
+    groups: dict[tuple[str, str], list[int]] = {}
+    for i, t in enumerate(tasks):
+        groups.setdefault((t["method"], t["material"]), []).append(i)
+    units: list[tuple[list[dict], float]] = []
+    for members in groups.values():
+        current: list[dict] = []
+        total = 0.0
+        for i in members:
+            if current and limit is not None and total + costs[i] > limit:
+                units.append((current, total))
+                current, total = [], 0.0
+            current.append(tasks[i])
+            total += costs[i]
+        units.append((current, total))
+    return units
+
+
+def _graph(shared: list[dict], tasks: list[dict], n_db: int, slots: int, schedule: str,
+           granularity: str) -> tuple[dict[str, _Node], list[str]]:
+    """The nodes of a run and their priority order (most urgent first).
+
+    ``graph``: each unit waits for the shared computations its tasks read (no barrier), and the
+    order is by upward rank, the longest chain of estimated work from a node to the end of the run
+    (a shared computation that many costly units wait for first, then the largest units first).
+    ``phases``: the shared computations first, then each task alone in the plan's order, every
+    task waiting for every shared computation.
+    """
+    nodes = {job["key"]: _shared_node(job, n_db) for job in shared}
+    task_costs = [_cost(_TASK_COST, t["method"], int(t["count"]), n_db) for t in tasks]
+    if schedule == "phases":
+        granularity = "task"
+    limit: float | None = None
+    if granularity == "task":
+        limit = 0.0
+    elif granularity == "auto":
+        work = sum(task_costs) + sum(n.cost for n in nodes.values())
+        limit = work / max(1, slots) * _UNIT_SHARE
+    barrier = frozenset(nodes)
+    units = []
+    for members, cost in _units(tasks, task_costs, limit):
+        reads = barrier if schedule == "phases" else barrier & {k for t in members for k in t["shared"]}
+        counts = "+".join(str(t["count"]) for t in members)
+        name = f"{members[0]['method']}/{members[0]['material']}/{counts}"
+        units.append(name)
+        nodes[name] = _Node(name, _run_unit, {"tasks": members}, reads, cost, len(members))
+    if schedule == "phases":
+        return nodes, [job["key"] for job in shared] + units
+    dependents: dict[str, list[str]] = {}
+    for node in nodes.values():
+        for d in node.deps:
+            dependents.setdefault(d, []).append(node.name)
+    rank: dict[str, float] = {}
+    for name in units:  # units are the ends of every chain
+        rank[name] = nodes[name].cost
+    for job in shared:
+        key = job["key"]
+        rank[key] = nodes[key].cost + max((rank[d] for d in dependents.get(key, ())), default=0.0)
+    position = {name: i for i, name in enumerate(nodes)}
+    return nodes, sorted(nodes, key=lambda n: (-rank[n], position[n]))
+
+
+def _run_graph(executor: _Executor, nodes: dict[str, _Node], order: list[str],
+               prepare: Callable[[_Node], None]) -> Iterable[tuple[_Node, dict[str, Any]]]:
+    """Run ``nodes``, each once every node it waits for is done, the most urgent ready one first.
+
+    Yields ``(node, result)`` as they finish; a node's dependents are released after the caller
+    has taken its result (``prepare(node)`` is called just before a node is submitted, so it sees
+    every result of what the node waits for).
+    """
+    priority = {name: len(order) - i for i, name in enumerate(order)}
+    waiting = {name: set(node.deps) for name, node in nodes.items()}
+    dependents: dict[str, list[str]] = {}
+    for node in nodes.values():
+        for d in node.deps:
+            dependents.setdefault(d, []).append(node.name)
+    ready = [(-priority[n], n) for n in order if not waiting[n]]
+    heapq.heapify(ready)
+    inflight: dict[Any, str] = {}
+    while ready or inflight:
+        while ready and (executor.capacity is None or len(inflight) < executor.capacity):
+            _, name = heapq.heappop(ready)
+            node = nodes[name]
+            prepare(node)
+            inflight[executor.submit(node.fn, node.payload, priority[name])] = name
+        for future in sorted(executor.wait_first(inflight), key=lambda f: -priority[inflight[f]]):
+            name = inflight.pop(future)
+            yield nodes[name], future.result()
+            for d in dependents.get(name, ()):
+                waiting[d].discard(name)
+                if not waiting[d]:
+                    heapq.heappush(ready, (-priority[d], d))
+
+
+def simulate_schedule(nodes: Mapping[str, _Node], order: list[str], slots: int,
+                      seconds: Mapping[str, float] | None = None) -> float:
+    """Wall seconds the schedule `_run_graph` follows would take on ``slots`` workers.
+
+    A list schedule in simulated time: whenever a slot is free it takes the most urgent ready
+    node. ``seconds`` gives each node's time (measured; default: its estimated ``cost``).
+    """
+    seconds = seconds or {}
+    priority = {name: len(order) - i for i, name in enumerate(order)}
+    waiting = {name: set(node.deps) for name, node in nodes.items()}
+    dependents: dict[str, list[str]] = {}
+    for node in nodes.values():
+        for d in node.deps:
+            dependents.setdefault(d, []).append(node.name)
+    ready = [(-priority[n], n) for n in order if not waiting[n]]
+    heapq.heapify(ready)
+    running: list[tuple[float, str]] = []
+    now = 0.0
+    while ready or running:
+        while ready and len(running) < slots:
+            _, name = heapq.heappop(ready)
+            heapq.heappush(running, (now + float(seconds.get(name, nodes[name].cost)), name))
+        now, name = heapq.heappop(running)
+        for d in dependents.get(name, ()):
+            waiting[d].discard(name)
+            if not waiting[d]:
+                heapq.heappush(ready, (-priority[d], d))
+    return now
 
 
 # --- the run -------------------------------------------------------------------------------------
@@ -561,7 +781,7 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
     config
         What to run (`EvaluateConfig`).
     progress
-        tqdm bars with counts and time left.
+        tqdm bars with counts and time left (shared patterns, per-material tasks).
     max_tasks
         Stop after this many newly executed per-material tasks (an interruption, for tests); the
         summary then says ``complete: false`` and lists the missing tasks.
@@ -571,46 +791,66 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
     RunStats
     """
     t_start = time.perf_counter()
+    if config.schedule not in SCHEDULES:
+        raise BRDFValueError(f"schedule {config.schedule!r} is not one of {', '.join(SCHEDULES)}")
+    if config.granularity not in GRANULARITIES:
+        raise BRDFValueError(f"granularity {config.granularity!r} is not one of {', '.join(GRANULARITIES)}")
     out = Path(config.out).expanduser()
     out.mkdir(parents=True, exist_ok=True)
     shared, tasks, info = _plan(config, out)
     stats = RunStats()
+    todo_shared = [s for s in shared if not all(Path(p).is_file() for p in s["paths"])]
+    todo = []
+    for t in tasks:  # a task's key holds the keys of the shared patterns it reads: checked before they exist
+        rec = _read_record(t["record_path"])
+        if (rec is not None and rec.get("key") == t["key"] and rec.get("status") == "ok"
+                and _restore_pattern(t, rec)):
+            stats.cached += 1
+            continue
+        todo.append(t)
+    if max_tasks is not None:
+        stats.skipped = max(0, len(todo) - int(max_tasks))
+        todo = todo[: int(max_tasks)]
     executor = _Executor(max(1, int(config.workers)), config.scheduler)
+    stats.slots = executor.slots
+    nodes, order = _graph(todo_shared, todo, info["n_db"], executor.slots, config.schedule,
+                          config.granularity)
+    stats.units = sum(1 for n in nodes.values() if n.tasks)
     shared_failed: dict[str, str] = {}
+
+    def prepare(node: _Node) -> None:
+        for t in node.payload.get("tasks", ()):
+            failed = [shared_failed[k] for k in t.pop("shared", ()) if k in shared_failed]
+            if failed:
+                t["shared_error"] = failed[0]
+
+    shared_left = len(todo_shared)
+    bars = [tqdm(total=len(todo_shared), desc="shared patterns", unit="task", disable=not progress,
+                 position=0),
+            tqdm(total=len(todo), desc=f"evaluate ({executor.description})", unit="task",
+                 disable=not progress, position=1)]
     try:
-        todo_shared = [s for s in shared if not all(Path(p).is_file() for p in s["paths"])]
-        bar = tqdm(total=len(todo_shared), desc="shared patterns", unit="task", disable=not progress)
-        for rec in executor.map_unordered(_run_shared, todo_shared):
-            if rec["status"] != "ok":
-                shared_failed[rec["key"]] = rec["error"]
-            bar.update(1)
-        bar.close()
-        stats.shared_seconds = time.perf_counter() - t_start
-        todo = []
-        for t in tasks:
-            failed_shared = [shared_failed[k] for k in t.pop("shared") if k in shared_failed]
-            if failed_shared:
-                t["shared_error"] = failed_shared[0]
-            rec = _read_record(t["record_path"])
-            if (rec is not None and rec.get("key") == t["key"] and rec.get("status") == "ok"
-                    and _restore_pattern(t, rec)):
-                stats.cached += 1
+        for node, result in _run_graph(executor, nodes, order, prepare):
+            if not node.tasks:
+                if result["status"] != "ok":
+                    shared_failed[result["key"]] = result["error"]
+                stats.shared_work_seconds += float(result["seconds"])
+                shared_left -= 1
+                if not shared_left:
+                    stats.shared_seconds = time.perf_counter() - t_start
+                bars[0].update(1)
                 continue
-            todo.append(t)
-        if max_tasks is not None:
-            stats.skipped = max(0, len(todo) - int(max_tasks))
-            todo = todo[: int(max_tasks)]
-        bar = tqdm(total=len(todo), desc=f"evaluate ({executor.description})", unit="task",
-                   disable=not progress)
-        for rec in executor.map_unordered(_run_task, todo):
-            stats.executed += 1
-            stats.executed_keys.append(rec["key"])
-            stats.failed += rec["status"] != "ok"
-            bar.update(1)
-        bar.close()
-        stats.task_seconds = time.perf_counter() - t_start - stats.shared_seconds
+            for rec in result["records"]:
+                stats.executed += 1
+                stats.executed_keys.append(rec["key"])
+                stats.failed += rec["status"] != "ok"
+                stats.task_work_seconds += float(rec.get("wall_seconds", 0.0))
+            bars[1].update(len(result["records"]))
     finally:
+        for bar in bars:
+            bar.close()
         executor.close()
+    stats.task_seconds = time.perf_counter() - t_start - stats.shared_seconds
     records = {}
     for t in tasks:
         rec = _read_record(t["record_path"])
@@ -725,7 +965,10 @@ def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info:
         "run": {"executed": stats.executed, "cached": stats.cached, "failed": stats.failed,
                 "wall_seconds": round(stats.wall_seconds, 3),
                 "shared_seconds": round(stats.shared_seconds, 3),
-                "task_seconds": round(stats.task_seconds, 3)},
+                "task_seconds": round(stats.task_seconds, 3),
+                "shared_work_seconds": round(stats.shared_work_seconds, 3),
+                "task_work_seconds": round(stats.task_work_seconds, 3),
+                "slots": stats.slots, "units": stats.units},
         "provenance": _provenance(Path(info["db_path"]), info["n_db"], info["digest"]),
     }
     summary["statistics"], comparisons = paired_statistics(rows, info["methods"], info["counts"])
