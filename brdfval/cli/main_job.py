@@ -21,6 +21,7 @@ import argparse
 import dataclasses
 import json
 import os
+import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,16 +37,17 @@ from brdfval.data.database import (
     material_specs,
     read_index,
 )
-from brdfval.data.database.store import read_json_object
+from brdfval.data.database.store import BUILD_MANIFEST, read_json_object
 from brdfval.data.database.summary import format_summary
 from brdfval.databases import build_database
+from brdfval.databases.build import ENTRIES_DIR, build_manifest
 from brdfval.errors import BRDFFormatError
 from brdfval.experiments.evaluate import EvaluateConfig, format_results_table, run_evaluate
 from brdfval.reports import build_report
 from brdfval.sampling import METHODS
 
 __all__ = ["register", "run_main", "add_main_arguments", "MainJobPlan", "plan_main_job", "run_main_job",
-           "MAIN_COUNTS", "choose_queries", "is_foreign"]
+           "MAIN_COUNTS", "choose_queries", "is_foreign", "seed_from_built"]
 
 #: Sample counts of the default (subset) main job: the paper's smallest, a middle and its headline
 #: budget (Figure 6).
@@ -161,6 +163,47 @@ def is_foreign(db: str | os.PathLike[str]) -> bool:
         return False
 
 
+def seed_from_built(target: str | os.PathLike[str], source: str | os.PathLike[str], names: Sequence[str],
+                    seed: int = 0) -> int:
+    """Copy materials ``source`` has built into the subset database ``target`` (not yet built there).
+
+    A material of the built-in database is a function of its name, the seed, the generator and
+    the instrument alone, so the training database of the main job can take the files the
+    built-in database (``source``) already holds instead of measuring them again. Only done when
+    both folders are (or ``target`` is about to be) built-in databases of the same identity
+    (``build.json``); `brdfval.databases.build_database` then checks each copy against the
+    checksum in its entry, measures what is still missing and writes the index. Returns how many
+    materials were copied.
+    """
+    target, source = Path(target), Path(source)
+    want = json.loads(json.dumps(build_manifest(seed)))
+    try:
+        if read_json_object(source / BUILD_MANIFEST) != want:
+            return 0
+        if (target / BUILD_MANIFEST).exists():
+            if read_json_object(target / BUILD_MANIFEST) != want:
+                return 0  # build_database refuses the folder, with its own message
+        elif target.exists() and any(not p.name.startswith(".") for p in target.iterdir()):
+            return 0  # not a database folder: build_database refuses it
+    except BRDFFormatError:
+        return 0
+    (target / ENTRIES_DIR).mkdir(parents=True, exist_ok=True)
+    copied = 0
+    for name in names:
+        pairs = [(source / f"{name}.bin", target / f"{name}.bin"),
+                 (source / ENTRIES_DIR / f"{name}.json", target / ENTRIES_DIR / f"{name}.json")]
+        if pairs[0][1].exists() or not all(src.is_file() for src, _ in pairs):
+            continue
+        for src, dst in pairs[::-1]:  # the entry first: a table without its entry is never taken
+            part = dst.with_name(f".{dst.name}.part")
+            shutil.copyfile(src, part)
+            os.replace(part, dst)
+        copied += 1
+    if not (target / BUILD_MANIFEST).exists():
+        shutil.copyfile(source / BUILD_MANIFEST, target / BUILD_MANIFEST)
+    return copied
+
+
 def run_main_job(
     plan: MainJobPlan,
     workers: int = 2,
@@ -170,8 +213,12 @@ def run_main_job(
     resolution: int = 128,
     pdf: bool = False,
     progress: bool = True,
+    source: str | os.PathLike[str] | None = None,
 ) -> Path:
     """Build the database (subset), run the experiment (cached, resumable), write the report.
+
+    ``source``: the built-in database whose materials the subset database copies
+    (`seed_from_built`; default: the cached one of ``seed``).
 
     Returns
     -------
@@ -180,6 +227,9 @@ def run_main_job(
     """
     foreign = is_foreign(plan.db_dir)
     if not foreign:
+        if plan.database is not None:
+            seed_from_built(plan.db_dir, source if source is not None else default_database_path(seed),
+                            plan.database, seed)
         build_database(plan.db_dir, seed=seed, workers=workers, progress=progress,
                        names=list(plan.database) if plan.database is not None else None)
     config = EvaluateConfig(db=str(plan.db_dir), out=str(plan.results_dir), methods=tuple(METHODS),
@@ -226,7 +276,8 @@ def run_main(args: argparse.Namespace) -> int:
           f"counts {list(plan.counts)}, training database "
           f"{'all' if plan.database is None else len(plan.database)} materials")
     index = run_main_job(plan, workers=args.workers, seed=args.seed, render=not args.no_render,
-                         spp=args.spp, resolution=args.resolution, pdf=args.pdf, progress=not args.quiet)
+                         spp=args.spp, resolution=args.resolution, pdf=args.pdf, progress=not args.quiet,
+                         source=None if foreign else folder)
     summary = json.loads((plan.results_dir / "summary.json").read_text(encoding="utf-8"))
     print("\n" + format_results_table(summary))
     print(f"\nreport: {index}")
