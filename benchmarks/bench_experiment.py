@@ -1,90 +1,281 @@
-"""Time of the whole experiment (7 methods, 5 counts, 150 materials), measured and extrapolated.
+"""Time of the whole experiment and of the main job: measured, broken down, and scaled out.
 
-Target: under 60 minutes on this 2-core machine. A full run takes longer than a session allows on
-a shared machine, so this script either times a finished run or extrapolates from a subset run:
+Targets (issue 16): the full experiment (150 materials x 5 counts, every method) in at most 15
+minutes on the 2-core machine, with its peak memory; the main job (``brdfval main``, default
+subset) in at most 3 minutes; the experiment on a Dask cluster, with the speed-up of 1 and 2
+workers measured and the wall time on 100 workers estimated. Three parts, any of them::
 
-    .venv/bin/python benchmarks/bench_experiment.py RESULTS_DIR [--materials 150] [--counts ...]
+    .venv/bin/python benchmarks/bench_experiment.py --results RUN_DIR     # a run, finished or not
+    .venv/bin/python benchmarks/bench_experiment.py --scale-out           # Dask LocalCluster 1 vs 2
+    .venv/bin/python benchmarks/bench_experiment.py --main                # the main job, by stage
 
-It reads the per-task wall times (``cache/tasks/*.json``), Algorithm 1's times (the adaptive
-pattern files) and the fixed-pattern times of the subset run in RESULTS_DIR, and scales them:
-per-material work by the number of materials, database-wide work (the global pattern, the uniform
-tuning, lin.comb.'s search and the oracle's candidates) by the database size, missing counts by
-the nearest measured count's per-sample cost. The sum of CPU time divided by 2 workers is the
-estimate; the measured wall time of the subset run is printed next to it.
+``--results`` reads a run folder (never writes to it): its wall time and peak memory
+(``summary.json``, when finished), the workers' seconds per stage (Algorithm 1 and the other
+shared patterns from the stored patterns' ``seconds``, each method's tasks from
+``cache/tasks/*.json``), and replays the measured times through the scheduler
+(`brdfval.experiments.evaluate.simulate_schedule`): the previous order (every shared pattern
+first, a barrier, then the tasks), the dependency-aware schedule on 2 workers, and on 100 workers
+with the units cut for 100. Tasks not yet run are given the mean of their method and count.
+``--scale-out`` runs one subset experiment on a Dask LocalCluster of 1 and of 2 single-threaded
+worker processes (fresh folders, so both compute everything) and prints the speed-up.
+``--main`` runs the main job's stages under a temporary root (database, experiment, report) and
+times each. Timings on a shared machine are upper bounds: the load average is printed with them.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
+import tempfile
+import time
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
-
 __all__ = ["main"]
 
+#: Today's figures (the integrator's, measured on the quiet 2-core machine) and the targets.
+TODAY_FULL_MIN = 35.8  # database v2, 7 methods, 2026-12-13 (benchmarks/RESULTS.md)
+TODAY_MAIN_MIN = 5 + 39 / 60  # database v2; about 17 min on v3 under load 5 to 10
+TARGET_FULL_MIN = 15.0
+TARGET_MAIN_MIN = 3.0
+FULL_COUNTS = (297, 466, 911, 1438, 2007)
 
-def _scale_to(count: int, measured: dict[int, float]) -> float:
-    """Per-item seconds at ``count`` from measured counts (nearest count, linear in the count)."""
-    if count in measured:
-        return measured[count]
-    near = min(measured, key=lambda c: abs(c - count))
-    return measured[near] * count / near
+
+def _load() -> str:
+    return "load average " + " / ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def _read(path: Path):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _measured(results: Path) -> tuple[dict[tuple, float], dict[tuple, float]]:
+    """Worker seconds per finished task ``(method, count, material)`` and per stored shared pattern
+    ``(producer, count, material or None)``."""
+    tasks = {}
+    for f in (results / "cache" / "tasks").glob("*.json"):
+        r = _read(f)
+        if isinstance(r, dict) and r.get("status") == "ok" and "wall_seconds" in r:
+            tasks[r["method"], int(r["count"]), r["material"]] = float(r["wall_seconds"])
+    shared = {}
+    for producer in ("adaptive", "global", "uniform"):
+        for f in (results / "cache" / producer).glob("*/**/*.json"):
+            if f.name == "key.json":
+                continue
+            p = _read(f)
+            seconds = ((p or {}).get("parameters") or {}).get("seconds")
+            if seconds is None:
+                continue
+            if f.parent.parent.parent.name == producer:  # <producer>/<key>/<count>/<material>.json
+                shared[producer, int(f.parent.name), f.stem] = float(seconds)
+            else:  # <producer>/<key>/<count>.json
+                shared[producer, int(f.stem), None] = float(seconds)
+    return tasks, shared
+
+
+def _node_seconds(nodes, task_s: dict, shared_s: dict) -> tuple[dict[str, float], int, int]:
+    """Seconds of each node from measured times (means of the method and count where missing)."""
+    by_mc = defaultdict(list)
+    for (m, c, _), s in task_s.items():
+        by_mc[m, c].append(s)
+    by_pc = defaultdict(list)
+    for (p, c, _), s in shared_s.items():
+        by_pc[p, c].append(s)
+    seconds, measured, total = {}, 0, 0
+    for name, node in nodes.items():
+        if node.tasks:
+            s = 0.0
+            for t in node.payload["tasks"]:
+                key = (t["method"], int(t["count"]), t["material"])
+                total += 1
+                if key in task_s:
+                    measured += 1
+                    s += task_s[key]
+                else:
+                    s += statistics.mean(by_mc[key[:2]]) if by_mc.get(key[:2]) else node.cost / node.tasks
+            seconds[name] = s
+        else:
+            s = 0.0
+            for a in node.payload["artefacts"]:
+                key = (a.producer.name, int(a.count), a.material)
+                near = by_pc.get(key[:2])
+                guess = statistics.mean(near) if near else node.cost / len(node.payload["artefacts"])
+                s += shared_s.get(key, guess)
+            seconds[name] = s
+    return seconds, measured, total
+
+
+def analyse(results: Path, db: str | None, methods: list[str] | None, counts: list[int] | None,
+            workers: int, many: int) -> None:
+    from brdfval.experiments import evaluate
+    from brdfval.experiments.evaluate import EvaluateConfig, simulate_schedule
+    from brdfval.sampling import METHODS
+
+    summary = _read(results / "summary.json")
+    if isinstance(summary, dict):
+        db = db or summary["provenance"]["database"]["path"]
+        methods = methods or summary["methods"]
+        counts = counts or summary["counts"]
+        materials = summary["materials"]
+        parameters = summary["parameters"]["method_parameters"]
+        passes = summary["parameters"].get("passes")
+    else:
+        db = db or str(Path("~/.cache/brdfval/db-v3-s0").expanduser())
+        methods, counts = methods or list(METHODS), counts or list(FULL_COUNTS)
+        materials, parameters, passes = None, {}, None
+    task_s, shared_s = _measured(results)
+    with tempfile.TemporaryDirectory() as scratch:  # the plan is made for a scratch folder: never the run's
+        config = EvaluateConfig(db=db, out=scratch, methods=methods, counts=counts, materials=materials,
+                                passes=passes, parameters=parameters)
+        shared, tasks, info = evaluate._plan(config, Path(scratch))
+    n_db = info["n_db"]
+    print(f"run {results}: {len(info['materials'])} materials, {n_db}-material database, counts {counts}, "
+          f"{len(methods)} methods ({', '.join(methods)}); {len(tasks)} tasks, {len(shared)} shared "
+          "computations")
+    if isinstance(summary, dict):
+        run = summary.get("run", {})
+        wall = float(run.get("wall_seconds", float("nan")))
+        print(f"measured wall time: {wall / 60:.1f} min (today {TODAY_FULL_MIN} min on database v2, "
+              f"7 methods; target {TARGET_FULL_MIN:.0f} min); shared patterns done after "
+              f"{run.get('shared_seconds', 0) / 60:.1f} min; {summary['parameters'].get('executor')}")
+        if run.get("peak_rss_mib"):
+            peaks = run["peak_rss_mib"]
+            print(f"peak memory: main process {peaks.get('main', 0):.0f} MiB, largest worker "
+                  f"{peaks.get('worker', float('nan')):.0f} MiB")
+    else:
+        print("no summary.json (the run is not finished): times of what has been run so far")
+    print("workers' seconds by stage (CPU-minutes; measured / all):")
+    for producer in ("adaptive", "global", "uniform"):
+        got = [s for k, s in shared_s.items() if k[0] == producer and k[1] in counts]
+        if got:
+            print(f"  shared {producer:<14} {sum(got) / 60:8.1f}   ({len(got)} patterns)")
+    for m in methods:
+        got = [s for k, s in task_s.items() if k[0] == m and k[1] in counts]
+        if got:
+            per = {c: statistics.mean([s for k, s in task_s.items() if k[0] == m and k[1] == c] or [0])
+                   for c in counts}
+            detail = ", ".join(f"{c}: {v:.2f} s" for c, v in per.items())
+            print(f"  tasks  {m:<14} {sum(got) / 60:8.1f}   ({len(got)} tasks; per task {detail})")
+    rows = []
+    for label, slots, schedule, granularity in (
+            (f"previous order (barrier), {workers} workers", workers, "phases", "task"),
+            (f"dependency-aware, {workers} workers", workers, "graph", "auto"),
+            (f"dependency-aware, {many} workers", many, "graph", "auto")):
+        nodes, order = evaluate._graph(shared, tasks, n_db, slots, schedule, granularity)
+        seconds, measured, total = _node_seconds(nodes, task_s, shared_s)
+        work = sum(seconds.values())
+        span = simulate_schedule(nodes, order, slots, seconds)
+        rows.append((label, span, work, len(nodes), max(seconds.values())))
+    print(f"replayed through the scheduler ({measured} of {total} task times measured, the rest their "
+          f"method's and count's mean):")
+    for label, span, work, n, longest in rows:
+        print(f"  {label:<40} {span / 60:7.1f} min wall   (work {work / 60:.1f} CPU-min, {n} nodes, "
+              f"longest {longest:.0f} s, busy {work / span / int(label.split(', ')[-1].split()[0]):.0%})")
+    print(f"  ({_load()} now; the tasks' times were taken under the load of their run)")
+
+
+def scale_out(db_size: int, queries: int, counts: list[int]) -> None:
+    from distributed import LocalCluster
+
+    from brdfval.cli.main_job import seed_from_built
+    from brdfval.data.database import default_database_path, material_specs
+    from brdfval.databases import build_database
+    from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
+    from brdfval.sampling import METHODS
+
+    specs = material_specs(0)
+    names = [s.name for s in specs[:: max(1, len(specs) // db_size)]][:db_size]
+    with tempfile.TemporaryDirectory() as root:
+        db = Path(root) / "db"
+        seed_from_built(db, default_database_path(0), names)
+        build_database(db, names=names, workers=2, progress=False)
+        times = {}
+        for n in (1, 2):
+            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                              dashboard_address=None) as cluster:
+                config = EvaluateConfig(db=str(db), out=str(Path(root) / f"out{n}"), methods=list(METHODS),
+                                        counts=counts, materials=names[:queries],
+                                        scheduler=cluster.scheduler_address)
+                t0 = time.perf_counter()
+                stats = run_evaluate(config, progress=False)
+                times[n] = time.perf_counter() - t0
+                print(f"dask LocalCluster, {n} worker(s): {times[n]:.1f} s wall, {stats.executed} tasks in "
+                      f"{stats.units} units, {stats.failed} failed ({_load()})", flush=True)
+        print(f"speed-up 2 workers / 1 worker: {times[1] / times[2]:.2f}x (ideal 2x; {db_size}-material "
+              f"database, {queries} queries, counts {counts}, {len(METHODS)} methods)")
+
+
+def main_job(workers: int) -> None:
+    import cProfile
+    import pstats
+
+    from brdfval.cli.main_job import plan_main_job, seed_from_built
+    from brdfval.data.database import default_database_path, load_database
+    from brdfval.databases import build_database
+    from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
+    from brdfval.reports import build_report
+    from brdfval.sampling import METHODS
+
+    with tempfile.TemporaryDirectory() as root:
+        plan = plan_main_job(root)
+        stages = {}
+        t0 = time.perf_counter()
+        seed_from_built(plan.db_dir, default_database_path(0), plan.database)
+        build_database(plan.db_dir, workers=workers, progress=False, names=list(plan.database))
+        stages["training database (copied from the built-in one)"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        config = EvaluateConfig(db=str(plan.db_dir), out=str(plan.results_dir), methods=tuple(METHODS),
+                                counts=plan.counts, materials=list(plan.queries), workers=workers)
+        stats = run_evaluate(config, progress=False)
+        stages["experiment"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        profile = cProfile.Profile()
+        profile.enable()
+        build_report(plan.results_dir, plan.report_dir, db=load_database(plan.db_dir, build=False),
+                     materials=list(plan.queries), progress=False, title="bench")
+        profile.disable()
+        stages["report (renderings)"] = time.perf_counter() - t0
+        total = sum(stages.values())
+        print(f"main job: {total / 60:.1f} min (today {TODAY_MAIN_MIN:.1f} min on v2; target "
+              f"{TARGET_MAIN_MIN:.0f} min), {_load()}")
+        for name, s in stages.items():
+            print(f"  {name:<50} {s:7.1f} s")
+        print(f"  experiment: shared patterns done after {stats.shared_seconds:.1f} s; workers' seconds: "
+              f"shared {stats.shared_work_seconds:.0f}, tasks {stats.task_work_seconds:.0f}; peak memory "
+              f"{stats.peak_rss_mib}")
+        print("report, the most expensive calls (cumulative):")
+        pstats.Stats(profile).sort_stats("cumulative").print_stats(12)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("results")
-    parser.add_argument("--materials", type=int, default=150)
-    parser.add_argument("--counts", type=int, nargs="+", default=[297, 466, 911, 1438, 2007])
-    parser.add_argument("--methods", nargs="+", default=["adaptive", "uniform", "global", "lincomb", "slices",
-                                                         "proposed1", "proposed2"])
+    parser.add_argument("--results", type=Path, help="a run folder of brdfval evaluate (read only)")
+    parser.add_argument("--db", help="its database, when the run has no summary.json yet")
+    parser.add_argument("--methods", nargs="+", help="its methods, when the run has no summary.json yet")
+    parser.add_argument("--counts", type=int, nargs="+",
+                        help="its counts, when the run has no summary.json yet")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--many", type=int, default=100, help="workers of the scale-out estimate")
+    parser.add_argument("--scale-out", action="store_true",
+                        help="measure Dask LocalCluster with 1 and 2 workers")
+    parser.add_argument("--scale-db", type=int, default=12, help="database size of the scale-out run")
+    parser.add_argument("--scale-queries", type=int, default=4)
+    parser.add_argument("--scale-counts", type=int, nargs="+", default=[297, 911])
+    parser.add_argument("--main", action="store_true", help="time the main job's stages")
     args = parser.parse_args()
-    out = Path(args.results)
-    summary = json.loads((out / "summary.json").read_text())
-    n_db = summary["provenance"]["database"]["n_materials"]
-    n_q = len(summary["materials"])
-    db_scale = args.materials / n_db
-    task = defaultdict(lambda: defaultdict(list))
-    for f in (out / "cache" / "tasks").glob("*.json"):
-        r = json.loads(f.read_text())
-        if r.get("status") == "ok" and "wall_seconds" in r:
-            task[r["method"]][int(r["count"])].append(float(r["wall_seconds"]))
-    adaptive = defaultdict(list)
-    for f in (out / "cache" / "adaptive").glob("*/*/*.json"):
-        p = json.loads(f.read_text())
-        adaptive[int(f.parent.name)].append(float(p["parameters"].get("seconds", np.nan)))
-    fixed = {}
-    for f in (out / "cache" / "global").glob("*/*.json"):
-        fixed[int(f.stem)] = float(json.loads(f.read_text())["parameters"].get("seconds", np.nan))
-    total = 0.0
-    lines = []
-    if adaptive:
-        per = {c: float(np.nanmean(v)) for c, v in adaptive.items()}
-        cpu = sum(_scale_to(c, per) for c in args.counts) * args.materials
-        lines.append(("Algorithm 1 patterns (all materials)", cpu))
-        total += cpu
-    if fixed and "global" in args.methods:
-        cpu = sum(_scale_to(c, fixed) for c in args.counts) * db_scale
-        lines.append(("global patterns (database-wide)", cpu))
-        total += cpu
-    for method in args.methods:
-        if method not in task:
-            continue
-        per = {c: float(np.mean(v)) for c, v in task[method].items()}
-        scale = db_scale if method in ("lincomb", "oracle") else 1.0
-        cpu = sum(_scale_to(c, per) for c in args.counts) * args.materials * scale
-        lines.append((f"{method} tasks", cpu))
-        total += cpu
-    print(f"subset run: {n_q} queries, {n_db}-material database, counts {summary['counts']}, "
-          f"wall {summary.get('run', {}).get('wall_seconds', float('nan')):.0f} s")
-    print(f"extrapolated to {args.materials} materials, counts {args.counts}, methods {args.methods}:")
-    for name, cpu in lines:
-        print(f"  {name:<40} {cpu / 60:9.1f} CPU-min")
-    print(f"  {'total / ' + str(args.workers) + ' workers':<40} {total / 60 / args.workers:9.1f} min "
-          f"(target 60 min; uniform tuning not included)")
+    if not (args.results or args.scale_out or args.main):
+        parser.error("say what to measure: --results DIR, --scale-out, --main")
+    if args.results:
+        analyse(args.results, args.db, args.methods, args.counts, args.workers, args.many)
+    if args.scale_out:
+        scale_out(args.scale_db, args.scale_queries, args.scale_counts)
+    if args.main:
+        main_job(args.workers)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,8 @@ from brdfval.cli._arguments import nonnegative_int, positive_int
 from brdfval.cli.sampling import add_method_options, method_options
 from brdfval.databases import default_database
 from brdfval.experiments.evaluate import (
+    GRANULARITIES,
+    SCHEDULES,
     EvaluateConfig,
     format_recommendations,
     format_results_table,
@@ -29,7 +31,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     config = EvaluateConfig(
         db=db, out=args.out, methods=args.methods, counts=args.counts, materials=args.materials,
         passes=args.passes, parameters={m: p for m, p in parameters.items() if p},
-        workers=args.workers, scheduler=args.scheduler,
+        workers=args.workers, scheduler=args.scheduler, schedule=args.schedule, granularity=args.granularity,
     )
     stats = run_evaluate(config, progress=not args.quiet)
     summary = json.loads((Path(args.out) / "summary.json").read_text(encoding="utf-8"))
@@ -52,7 +54,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "asks), reconstruct, score the PSNR; template methods and lin.comb. leave the query out. "
             "Writes results.csv, summary.json, patterns/ and figures/ under --out. Cached and "
             "resumable: a rerun redoes nothing finished; a changed parameter, or a change in a "
-            f"method's code, re-runs only what depends on it. Methods: {', '.join(METHODS)} "
+            f"method's code, re-runs only what depends on it. A task starts as soon as the shared "
+            "patterns it reads (Algorithm 1 on the database materials, the global and uniform "
+            "patterns) are stored, the longest chains of work first, on local processes or on a Dask "
+            f"cluster (--scheduler). Methods: {', '.join(METHODS)} "
             f"(default: all but the bounds, {', '.join(default_methods())})."
         ),
     )
@@ -68,6 +73,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=positive_int, default=2, help="local worker processes")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running Dask scheduler (tcp://host:8786); overrides --workers")
+    p.add_argument("--schedule", choices=SCHEDULES, default="graph",
+                   help="graph: each task as soon as what it reads exists; phases: every shared pattern "
+                        "first, then the tasks (the order before; same results)")
+    p.add_argument("--granularity", choices=GRANULARITIES, default="auto",
+                   help="what one worker runs at a time: a method and material over its counts "
+                        "(material), one task (task), or material cut for many workers (auto)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_method_options(p)
     p.set_defaults(func=_evaluate)

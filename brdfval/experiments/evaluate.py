@@ -177,7 +177,9 @@ class RunStats:
     computed) and ``task_seconds`` the rest of the run: with the ``graph`` schedule per-material
     tasks run during the first part too. ``shared_work_seconds`` and ``task_work_seconds`` are
     the workers' seconds summed (work, not wall time); ``slots`` the tasks run at once, ``units``
-    what the per-material tasks were grouped into.
+    what the per-material tasks were grouped into; ``peak_rss_mib`` the peak resident memory of
+    this process (``main``) and of the largest local worker process (``worker``; not known for a
+    Dask cluster), from ``getrusage``.
     """
 
     executed: int = 0
@@ -191,6 +193,7 @@ class RunStats:
     task_work_seconds: float = 0.0
     slots: int = 1
     units: int = 0
+    peak_rss_mib: dict[str, float] = field(default_factory=dict)
     executed_keys: list[str] = field(default_factory=list)
 
 
@@ -851,6 +854,7 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
             bar.close()
         executor.close()
     stats.task_seconds = time.perf_counter() - t_start - stats.shared_seconds
+    stats.peak_rss_mib = _peak_rss_mib(worker=config.scheduler is None and int(config.workers) > 1)
     records = {}
     for t in tasks:
         rec = _read_record(t["record_path"])
@@ -859,6 +863,18 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
     stats.wall_seconds = time.perf_counter() - t_start
     _write_outputs(out, tasks, records, info, shared_failed, stats)
     return stats
+
+
+def _peak_rss_mib(worker: bool) -> dict[str, float]:
+    """Peak resident memory of this process and of its largest finished child (MiB; Linux units)."""
+    try:
+        import resource
+    except ImportError:  # not on this platform
+        return {}
+    peaks = {"main": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    if worker:
+        peaks["worker"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    return {k: round(v, 1) for k, v in peaks.items()}
 
 
 def summarise(rows: list[dict[str, Any]], methods: list[str], counts: list[int]) -> dict[str, Any]:
@@ -968,7 +984,7 @@ def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info:
                 "task_seconds": round(stats.task_seconds, 3),
                 "shared_work_seconds": round(stats.shared_work_seconds, 3),
                 "task_work_seconds": round(stats.task_work_seconds, 3),
-                "slots": stats.slots, "units": stats.units},
+                "slots": stats.slots, "units": stats.units, "peak_rss_mib": stats.peak_rss_mib},
         "provenance": _provenance(Path(info["db_path"]), info["n_db"], info["digest"]),
     }
     summary["statistics"], comparisons = paired_statistics(rows, info["methods"], info["counts"])
