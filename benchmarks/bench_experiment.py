@@ -19,7 +19,8 @@ with the units cut for 100. Tasks not yet run are given the mean of their method
 ``--scale-out`` runs one subset experiment on a Dask LocalCluster of 1 and of 2 single-threaded
 worker processes (fresh folders, so both compute everything) and prints the speed-up.
 ``--main`` runs the main job's stages under a temporary root (database, experiment, report) and
-times each. Timings on a shared machine are upper bounds: the load average is printed with them.
+times each (``brdfval main --quiet`` does the same work). Timings on a shared machine are upper
+bounds: the load average is printed with them.
 """
 
 from __future__ import annotations
@@ -211,9 +212,6 @@ def scale_out(db_size: int, queries: int, counts: list[int]) -> None:
 
 
 def main_job(workers: int) -> None:
-    import cProfile
-    import pstats
-
     from brdfval.cli.main_job import plan_main_job, seed_from_built
     from brdfval.data.database import default_database_path, load_database
     from brdfval.databases import build_database
@@ -234,12 +232,9 @@ def main_job(workers: int) -> None:
         stats = run_evaluate(config, progress=False)
         stages["experiment"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        profile = cProfile.Profile()
-        profile.enable()
         build_report(plan.results_dir, plan.report_dir, db=load_database(plan.db_dir, build=False),
-                     materials=list(plan.queries), progress=False, title="bench")
-        profile.disable()
-        stages["report (renderings)"] = time.perf_counter() - t0
+                     materials=list(plan.queries), progress=False, title="bench", workers=workers)
+        stages["report (reconstructions, renderings)"] = time.perf_counter() - t0
         total = sum(stages.values())
         print(f"main job: {total / 60:.1f} min (today {TODAY_MAIN_MIN:.1f} min on v2; target "
               f"{TARGET_MAIN_MIN:.0f} min), {_load()}")
@@ -247,9 +242,7 @@ def main_job(workers: int) -> None:
             print(f"  {name:<50} {s:7.1f} s")
         print(f"  experiment: shared patterns done after {stats.shared_seconds:.1f} s; workers' seconds: "
               f"shared {stats.shared_work_seconds:.0f}, tasks {stats.task_work_seconds:.0f}; peak memory "
-              f"{stats.peak_rss_mib}")
-        print("report, the most expensive calls (cumulative):")
-        pstats.Stats(profile).sort_stats("cumulative").print_stats(12)
+              f"{stats.peak_rss_mib} MiB")
 
 
 def main() -> None:

@@ -239,6 +239,7 @@ def run_main_job(
     detail = list(plan.queries) if plan.database is not None or foreign else None
     return build_report(plan.results_dir, plan.report_dir, db=db, materials=detail,
                         render=render, spp=spp, resolution=resolution, pdf=pdf, progress=progress,
+                        workers=workers,
                         title=(f"brdfval main job: sparse sampling of the database {plan.db_dir.name}"
                                if foreign else "brdfval main job: sparse sampling of the built-in database"
                                + (" (full experiment)" if plan.database is None else " (subset)")))

@@ -1002,6 +1002,13 @@ def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info:
     _settle_outputs(out, tasks, records, figures, info["run_id"])
 
 
+@lru_cache(maxsize=2)
+def _resources_of(db: Any) -> Resources:
+    """One `Resources` per database object: its aligned template library is built once for every
+    reconstruction (lin.comb., linbasis) of a report, as a worker of the run builds it once."""
+    return Resources(database=db)
+
+
 def reconstruct_result(results_dir: str | os.PathLike[str], method: str, count: int, material: str, db=None):
     """Rebuild a reconstruction of an experiment from its stored pattern.
 
@@ -1033,6 +1040,6 @@ def reconstruct_result(results_dir: str | os.PathLike[str], method: str, count: 
     recorded = (summary.get("parameters") or {}).get("method_parameters", {}).get(method)
     parameters = make_parameters(entry, recorded)
     query = db[material]
-    context = _context(entry, parameters, Resources(database=db), count, material,
+    context = _context(entry, parameters, _resources_of(db), count, material,
                        name=f"{material}_{method}_{int(count)}")
     return entry.reconstruct(SamplingResult(pattern, query.at(pattern.positions)), context)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import functools
 import importlib.metadata
 import json
 import math
@@ -28,6 +29,7 @@ import platform
 import secrets
 import shutil
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -379,6 +381,45 @@ def _material_section(
     return section
 
 
+@functools.lru_cache(maxsize=2)
+def _worker_inputs(results_dir: str, db_path: str) -> tuple[ExperimentResults, Any]:
+    return load_results(results_dir), load_database(db_path, build=False)
+
+
+def _section_in_worker(name: str, results_dir: str, db_path: str, *args: Any) -> dict[str, Any]:
+    """`_material_section` in a worker process: the run and the database opened there (once)."""
+    results, db = _worker_inputs(results_dir, db_path)
+    return _material_section(name, results, db, *args)
+
+
+def _sections(chosen: Sequence[str], results: ExperimentResults, db: Any, assets: Path, args: tuple,
+              workers: int, progress: bool) -> list[dict[str, Any]]:
+    """The detailed sections in the order of ``chosen``; on ``workers`` processes when the database
+    is a folder they can open (each material's files are its own, so they never collide)."""
+    from tqdm import tqdm
+
+    db_path = getattr(db, "path", None)
+    bar = tqdm(total=len(chosen), desc="report materials", unit="material", disable=not progress)
+    try:
+        if workers <= 1 or len(chosen) < 2 or db_path is None or not Path(db_path).is_dir():
+            sections = []
+            for name in chosen:
+                sections.append(_material_section(name, results, db, assets, *args))
+                bar.update(1)
+            return sections
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(workers, len(chosen)), mp_context=context) as pool:
+            futures = [pool.submit(_section_in_worker, name, str(results.path), str(db_path), assets, *args)
+                       for name in chosen]
+            for future in futures:
+                future.add_done_callback(lambda _: bar.update(1))
+            return [f.result() for f in futures]
+    finally:
+        bar.close()
+
+
 def _metrics_rows(outcome: dict[str, Any]) -> list[dict[str, str]]:
     return [
         {"name": name, "psnr": _fmt(m.get("psnr_db")), "ciede2000": _fmt(m.get("ciede2000"), 3),
@@ -401,6 +442,7 @@ def build_report(
     pdf: bool = False,
     title: str = "brdfval comparison report",
     progress: bool = True,
+    workers: int = 1,
 ) -> Path:
     """Write the HTML report of an experiment folder into ``out`` (replacing it atomically).
 
@@ -423,6 +465,9 @@ def build_report(
         Comparison renderings (Mitsuba) of each detailed material.
     pdf
         Also print ``report.pdf`` with headless Chromium.
+    workers
+        Processes making the detailed sections (reconstructions, pattern images, renderings), one
+        material each at a time; 1: in this process. The report is the same either way.
 
     Returns
     -------
@@ -430,7 +475,6 @@ def build_report(
         The report's ``index.html``.
     """
     from jinja2 import Environment, FileSystemLoader, select_autoescape
-    from tqdm import tqdm
 
     target = Path(out)
     refuse_overlap(target, Path(results_dir), "--out", "--results")
@@ -464,10 +508,8 @@ def build_report(
             if svg.is_file():
                 shutil.copy2(svg, assets / svg.name)
             figures.append({"src": f"assets/{fig.name}", "caption": _figure_caption(fig.stem)})
-        sections = []
-        for name in tqdm(chosen, desc="report materials", unit="material", disable=not progress):
-            sections.append(_material_section(name, results, db, assets, detail_count, scenes,
-                                              render, spp, resolution))
+        sections = _sections(chosen, results, db, assets, (detail_count, scenes, render, spp, resolution),
+                             int(workers), progress)
         parameters = {"materials": chosen, "count": detail_count, "scenes": list(scenes),
                       "render": render, "spp": spp, "resolution": resolution}
         provenance = _provenance(results, parameters)
