@@ -165,3 +165,20 @@ def test_units_start_as_soon_as_what_they_read_exists(db, tmp_path):
     barrier = evaluate._graph(shared, tasks, info["n_db"], 2, "phases", "task")
     phase_seconds = {n: (100.0 if n == long else 1.0) for n in barrier[0]}
     assert clock.now < simulate_schedule(*barrier, 2, phase_seconds)
+
+
+def test_units_are_cut_for_many_workers_and_cover_every_task_once(db, tmp_path):
+    config = _config(db, tmp_path / "plan")
+    shared, tasks, info = evaluate._plan(config, tmp_path / "plan")
+    keys = sorted(t["key"] for t in tasks)
+    sizes = {}
+    for slots, granularity in ((2, "material"), (2, "auto"), (1000, "auto")):
+        nodes, order = evaluate._graph(shared, tasks, info["n_db"], slots, "graph", granularity)
+        units = [n for n in nodes.values() if n.tasks]
+        assert sorted(t["key"] for u in units for t in u.payload["tasks"]) == keys
+        for u in units:  # one method and material per unit, its counts in the plan's order
+            assert len({(t["method"], t["material"]) for t in u.payload["tasks"]}) == 1
+            assert [t["count"] for t in u.payload["tasks"]] == sorted(t["count"] for t in u.payload["tasks"])
+        sizes[slots, granularity] = len(units)
+    assert sizes[2, "material"] == len(METHODS) * len(QUERIES)
+    assert sizes[2, "material"] <= sizes[2, "auto"] < sizes[1000, "auto"] == len(tasks)
