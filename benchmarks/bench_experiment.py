@@ -79,35 +79,55 @@ def _measured(results: Path) -> tuple[dict[tuple, float], dict[tuple, float]]:
     return tasks, shared
 
 
-def _node_seconds(nodes, task_s: dict, shared_s: dict) -> tuple[dict[str, float], int, int]:
-    """Seconds of each node from measured times (means of the method and count where missing)."""
+def _per_task(task_s: dict, n_db: int):
+    """Seconds of a task ``(method, count, material)``: measured, else the mean of its method and
+    count, else the nearest measured count's mean scaled with the count, else the scheduler's model."""
+    from brdfval.experiments import evaluate
+
     by_mc = defaultdict(list)
     for (m, c, _), s in task_s.items():
         by_mc[m, c].append(s)
+    means = {k: statistics.mean(v) for k, v in by_mc.items()}
+
+    def seconds(method: str, count: int, material: str) -> tuple[float, bool]:
+        if (method, count, material) in task_s:
+            return task_s[method, count, material], True
+        if (method, count) in means:
+            return means[method, count], False
+        measured = [c for (m, c) in means if m == method]
+        if measured:
+            near = min(measured, key=lambda c: abs(c - count))
+            return means[method, near] * count / near, False
+        return evaluate._cost(evaluate._TASK_COST, method, count, n_db), False
+
+    return seconds
+
+
+def _node_seconds(nodes, task_s: dict, shared_s: dict, n_db: int) -> tuple[dict[str, float], int, int]:
+    """Seconds of each node from measured times (`_per_task`; shared patterns likewise)."""
+    from brdfval.experiments import evaluate
+
+    task_seconds = _per_task(task_s, n_db)
     by_pc = defaultdict(list)
     for (p, c, _), s in shared_s.items():
         by_pc[p, c].append(s)
     seconds, measured, total = {}, 0, 0
     for name, node in nodes.items():
+        s = 0.0
         if node.tasks:
-            s = 0.0
             for t in node.payload["tasks"]:
-                key = (t["method"], int(t["count"]), t["material"])
+                value, known = task_seconds(t["method"], int(t["count"]), t["material"])
+                s += value
+                measured += known
                 total += 1
-                if key in task_s:
-                    measured += 1
-                    s += task_s[key]
-                else:
-                    s += statistics.mean(by_mc[key[:2]]) if by_mc.get(key[:2]) else node.cost / node.tasks
-            seconds[name] = s
         else:
-            s = 0.0
             for a in node.payload["artefacts"]:
                 key = (a.producer.name, int(a.count), a.material)
                 near = by_pc.get(key[:2])
-                guess = statistics.mean(near) if near else node.cost / len(node.payload["artefacts"])
+                model = evaluate._cost(evaluate._SHARED_COST, key[0], key[1], n_db)
+                guess = statistics.mean(near) if near else model
                 s += shared_s.get(key, guess)
-            seconds[name] = s
+        seconds[name] = s
     return seconds, measured, total
 
 
@@ -158,8 +178,8 @@ def analyse(results: Path, db: str | None, methods: list[str] | None, counts: li
     for m in methods:
         got = [s for k, s in task_s.items() if k[0] == m and k[1] in counts]
         if got:
-            per = {c: statistics.mean([s for k, s in task_s.items() if k[0] == m and k[1] == c] or [0])
-                   for c in counts}
+            per = {c: statistics.mean(v) for c in counts
+                   if (v := [s for k, s in task_s.items() if k[0] == m and k[1] == c])}
             detail = ", ".join(f"{c}: {v:.2f} s" for c, v in per.items())
             print(f"  tasks  {m:<14} {sum(got) / 60:8.1f}   ({len(got)} tasks; per task {detail})")
     rows = []
@@ -168,12 +188,12 @@ def analyse(results: Path, db: str | None, methods: list[str] | None, counts: li
             (f"dependency-aware, {workers} workers", workers, "graph", "auto"),
             (f"dependency-aware, {many} workers", many, "graph", "auto")):
         nodes, order = evaluate._graph(shared, tasks, n_db, slots, schedule, granularity)
-        seconds, measured, total = _node_seconds(nodes, task_s, shared_s)
+        seconds, measured, total = _node_seconds(nodes, task_s, shared_s, n_db)
         work = sum(seconds.values())
         span = simulate_schedule(nodes, order, slots, seconds)
         rows.append((label, span, work, len(nodes), max(seconds.values())))
-    print(f"replayed through the scheduler ({measured} of {total} task times measured, the rest their "
-          f"method's and count's mean):")
+    print(f"replayed through the scheduler ({measured} of {total} task times measured, the rest from "
+          f"their method's measured ones):")
     for label, span, work, n, longest in rows:
         print(f"  {label:<40} {span / 60:7.1f} min wall   (work {work / 60:.1f} CPU-min, {n} nodes, "
               f"longest {longest:.0f} s, busy {work / span / int(label.split(', ')[-1].split()[0]):.0%})")

@@ -35,12 +35,21 @@ file is the one it recorded (its SHA-256), is not run again, so a rerun after an
 redoes nothing finished, and a changed parameter or a change in a method's code re-runs only the
 tasks that depend on it.
 
-Execution: shared patterns first (the adaptive patterns of the database materials, needed by
-*adaptive*, *proposed1* and the *oracle*; the fixed *uniform* and *global* patterns per count),
-then the per-material tasks; on local processes (`concurrent.futures`, ``workers``) or on an
-existing Dask cluster (``scheduler`` address). ``seconds`` is the time the method took to choose
-its pattern (Algorithm 1's run for *adaptive*; the tuning or search of the fixed patterns is
-shared and not included).
+Execution (`SCHEDULES`, `GRANULARITIES`): a dependency graph. The shared computations (the
+adaptive patterns of the database materials, needed by *adaptive*, *proposed1* and the *oracle*;
+the fixed *uniform* and *global* patterns) and the units of per-material tasks (by default one per
+method and material over all its counts, run in turn by one worker, so that what a method keeps
+per material, such as a leave-one-out basis, serves every count) are run as soon as what they read
+is stored: there is no barrier between the two kinds, so no worker waits for the last Algorithm 1
+while tasks that need none are left. Ready work is taken by upward rank (the longest chain of
+estimated work from it to the end of the run: first what many costly units wait for, then the
+largest units), on local processes (``workers``) or on an existing Dask cluster (``scheduler``
+address), which receives every ready node with its priority. With many workers a unit is cut into
+fewer counts so that none is a large part of a worker's share. ``schedule="phases"`` runs the
+previous order (every shared pattern, then the tasks one by one in the plan's order); the results
+are the same either way (tests/experiments/test_evaluate_schedule.py). ``seconds`` is the time the
+method took to choose its pattern (Algorithm 1's run for *adaptive*; the tuning or search of the
+fixed patterns is shared and not included).
 """
 
 from __future__ import annotations
@@ -374,25 +383,26 @@ SCHEDULES = ("graph", "phases")
 #: material; ``task`` one per method, count and material.
 GRANULARITIES = ("auto", "material", "task")
 
-#: Seconds of one task (choose + reconstruct + score) at 1000 samples on one core of the 2-core
-#: development machine: a fixed part and a part per 150 database materials. A model for ordering
-#: and cutting only (results never depend on it), from the per-task wall times of runs on database
-#: v3 (``benchmarks/bench_experiment.py`` prints the measured ones).
-_TASK_COST = {  # method: (seconds at 1000 samples, more per 150 database materials)
-    "adaptive": (1.0, 0.0), "uniform": (1.0, 0.0), "global": (1.0, 0.0), "lincomb": (0.5, 1.0),
-    "linbasis": (0.5, 1.0), "slices": (2.0, 0.0), "proposed1": (1.0, 0.5), "proposed2": (2.0, 2.0),
-    "oracle": (1.0, 2.0),
+#: Seconds of one task (choose + reconstruct + score): ``(fixed, per 1000 samples, share)``, where
+#: ``share`` is the part that grows in proportion to the database (150 materials = 1). A model for
+#: ordering and cutting only (results never depend on it), fitted to the per-task wall times of
+#: the main job and the full run on database v3 (``benchmarks/bench_experiment.py --results`` prints
+#: the measured ones); only the ratios matter.
+_TASK_COST = {
+    "adaptive": (0.1, 0.1, 0.0), "uniform": (0.2, 0.1, 0.0), "global": (0.1, 0.1, 0.0),
+    "lincomb": (2.5, 0.3, 0.8), "linbasis": (3.5, 0.5, 0.5), "slices": (1.0, 0.2, 0.0),
+    "proposed1": (0.2, 0.05, 0.5), "proposed2": (0.0, 8.0, 0.5), "oracle": (7.0, 4.5, 0.8),
 }
-#: Seconds of a shared computation at 1000 samples, the same model: Algorithm 1 on one material,
-#: the database-wide ones (the global pattern, the uniform tuning) growing with the database.
-_SHARED_COST = {"adaptive": (2.0, 0.0), "global": (0.0, 60.0), "uniform": (0.0, 60.0)}
+#: Seconds of a shared computation, the same model (samples: of all the counts it computes):
+#: Algorithm 1 on one material, and the database-wide global pattern and uniform tuning.
+_SHARED_COST = {"adaptive": (0.0, 8.0, 0.0), "global": (15.0, 40.0, 1.0), "uniform": (0.0, 6.0, 1.0)}
 #: A unit's cost target as a share of one slot's part of the run's estimated work (``auto``).
 _UNIT_SHARE = 1 / 8
 
 
-def _cost(table: Mapping[str, tuple[float, float]], name: str, samples: float, n_db: int) -> float:
-    fixed, per_db = table.get(name, (1.0, 1.0))
-    return samples / 1000 * (fixed + per_db * n_db / 150)
+def _cost(table: Mapping[str, tuple[float, float, float]], name: str, samples: float, n_db: int) -> float:
+    fixed, per_1000, share = table.get(name, (1.0, 1.0, 0.5))
+    return (fixed + per_1000 * samples / 1000) * (1 - share + share * n_db / 150)
 
 
 @dataclass
