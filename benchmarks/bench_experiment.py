@@ -229,6 +229,21 @@ def scale_out(db_size: int, queries: int, counts: list[int]) -> None:
                       f"{stats.units} units, {stats.failed} failed ({_load()})", flush=True)
         print(f"speed-up 2 workers / 1 worker: {times[1] / times[2]:.2f}x (ideal 2x; {db_size}-material "
               f"database, {queries} queries, counts {counts}, {len(METHODS)} methods)")
+        # what the schedule allows with the 1-worker run's own task times (no start-up, no load)
+        from brdfval.experiments import evaluate
+        from brdfval.experiments.evaluate import simulate_schedule
+
+        task_s, shared_s = _measured(Path(root) / "out1")
+        config = EvaluateConfig(db=str(db), out=str(Path(root) / "plan"), methods=list(METHODS),
+                                counts=counts, materials=names[:queries])
+        shared, tasks, info = evaluate._plan(config, Path(root) / "plan")
+        spans = {}
+        for n in (1, 2):
+            nodes, order = evaluate._graph(shared, tasks, info["n_db"], n, "graph", "auto")
+            seconds, _, _ = _node_seconds(nodes, task_s, shared_s, info["n_db"])
+            spans[n] = simulate_schedule(nodes, order, n, seconds)
+        print(f"the same work replayed through the scheduler: {spans[1]:.1f} s on 1 worker, {spans[2]:.1f} s "
+              f"on 2: {spans[1] / spans[2]:.2f}x (the rest of the measured wall time is start-up and load)")
 
 
 def main_job(workers: int) -> None:
