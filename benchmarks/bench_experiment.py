@@ -26,6 +26,7 @@ bounds: the load average is printed with them.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import statistics
@@ -81,7 +82,8 @@ def _measured(results: Path) -> tuple[dict[tuple, float], dict[tuple, float]]:
 
 def _per_task(task_s: dict, n_db: int):
     """Seconds of a task ``(method, count, material)``: measured, else the mean of its method and
-    count, else the nearest measured count's mean scaled with the count, else the scheduler's model."""
+    count, else a line through its two nearest measured counts (one: the scheduler's cost model
+    through it), else that model."""
     from brdfval.experiments import evaluate
 
     by_mc = defaultdict(list)
@@ -94,11 +96,15 @@ def _per_task(task_s: dict, n_db: int):
             return task_s[method, count, material], True
         if (method, count) in means:
             return means[method, count], False
-        measured = [c for (m, c) in means if m == method]
-        if measured:
-            near = min(measured, key=lambda c: abs(c - count))
-            return means[method, near] * count / near, False
-        return evaluate._cost(evaluate._TASK_COST, method, count, n_db), False
+        model = functools.partial(evaluate._cost, evaluate._TASK_COST, method, n_db=n_db)
+        measured = sorted((c for (m, c) in means if m == method), key=lambda c: abs(c - count))
+        if len(measured) >= 2:  # a straight line through the two nearest measured counts
+            (c0, c1) = measured[:2]
+            slope = (means[method, c1] - means[method, c0]) / (c1 - c0)
+            return max(0.0, means[method, c0] + slope * (count - c0)), False
+        if measured:  # one count measured: the model's shape through it
+            return means[method, measured[0]] * model(count) / model(measured[0]), False
+        return model(count), False
 
     return seconds
 
