@@ -53,6 +53,12 @@ from numpy.typing import ArrayLike, NDArray
 from brdfval.data.grid import N_PHI
 from brdfval.reconstruction.subspaces import subspaces
 
+try:  # the transforms behind scipy.fft.rfft2 / irfft2 (IncrementalSpline calls them without the wrapper)
+    from scipy.fft._pocketfft import pypocketfft as _pocketfft
+except ImportError:  # pragma: no cover - another scipy layout: the public functions (same results)
+    _pocketfft = None
+from scipy.linalg.blas import dger as _dger
+
 __all__ = [
     "torus_kernel_2d",
     "circle_kernel_1d",
@@ -275,6 +281,16 @@ def reconstruct_subspace(
     return K[:, nodes] @ w + P @ c
 
 
+def _outer_into(x: NDArray, y: NDArray, out: NDArray) -> NDArray:
+    """``x y^T`` into the C-contiguous ``out`` ``(len(x), len(y))``: each entry the rounded product.
+
+    BLAS ``dger`` on a zeroed matrix (``0 + x_i y_k``, one rounding: the product itself, as
+    `numpy.outer` gives it) in one call, where numpy's broadcast product loops over short rows.
+    """
+    out.fill(0.0)
+    return _dger(1.0, y, x, a=out.T, overwrite_a=True).T
+
+
 class IncrementalSpline:
     """Periodic spline of one subspace under node additions and removals (Algorithm 1's inner loop).
 
@@ -288,6 +304,12 @@ class IncrementalSpline:
     circular convolution of the kernel with the weight image by FFT (``O(m log m C)``). The
     inverse is recomputed from scratch every ``refresh`` updates to keep rounding from drifting.
 
+    Every rank-1 update is written into preallocated buffers (no ``np.outer`` temporaries), and
+    the one-vector convolutions call the transforms behind `scipy.fft.rfft2` / `scipy.fft.irfft2`
+    directly on a preallocated image: the same floating-point operations in the same order as
+    the straightforward formulas, so the results (and Algorithm 1's choices) are bit for bit
+    those of the textbook updates, at a fraction of the interpreter and allocation overhead.
+
     Parameters
     ----------
     kind
@@ -295,7 +317,7 @@ class IncrementalSpline:
     truth
         ``(m, C)`` true values at every node: samples are read from it.
     capacity
-        Largest number of samples the spline will hold (preallocation).
+        Largest number of samples the spline will hold (preallocation; grows by doubling).
     refresh
         Updates between exact re-inversions.
     """
@@ -310,19 +332,28 @@ class IncrementalSpline:
         cap = max(1, min(int(capacity), self.m))
         self._rows = np.empty((cap, self.m))
         self._nodes = np.empty(cap, dtype=np.int64)
-        self._inv = np.empty((cap + 1, cap + 1))
+        self._inv = np.zeros((cap + 1, cap + 1))  # zeros: the padding columns take part in updates
         self._coef = np.zeros((cap + 1, self.C))  # [c; w], kept equal to inv @ [0; y]
+        self._square = np.empty((cap + 1) ** 2)  # rank-1 term of the inverse's update (padded rows)
+        self._border = np.empty(cap + 1)  # [1; K(S, x_new)]
+        self._padded = np.zeros(cap + 1)  # the row factor of that term, zero in the padding
+        self._column = np.empty((self.m, self.C))  # rank-1 term of the reconstruction's update
+        self._diff = np.empty((self.m, self.C))
         self.n = 0
         self.sampled = np.zeros(self.m, dtype=bool)
         self.refresh = int(refresh)
         self._updates = 0
-        self.recon = np.zeros_like(self.truth, dtype=np.float64)
+        self.recon = np.zeros((self.m, self.C))
         self._fft = None
         if kind in ("full", "diagonal"):
             coords = node_coordinates(kind)
-            self._fft = (np.fft.rfft2(torus_kernel_2d()), coords[:, 0], coords[:, 1], kind == "diagonal")
+            flat = coords[:, 0] * N_PHI + coords[:, 1]
+            mirror = coords[:, 1] * N_PHI + coords[:, 0] if kind == "diagonal" else None
+            self._fft = (np.fft.rfft2(torus_kernel_2d()), coords[:, 0], coords[:, 1], flat, mirror)
+            self._image = np.zeros((N_PHI, N_PHI))
         self.node_error = np.sum(self.truth**2, axis=1) / 3.0
         self.sse = float(self.node_error.sum())
+        self._score: tuple[NDArray, int] | None = None
 
     # --- state -------------------------------------------------------------------------------
     @property
@@ -335,14 +366,43 @@ class IncrementalSpline:
         """Mean over nodes of the per-node error (mean over RGB of the squared error)."""
         return self.sse / self.m
 
+    def publish_score(self, scores: NDArray, index: int) -> None:
+        """Keep ``scores[index]`` equal to `mse` (``-1`` once every node is sampled) after each update.
+
+        Algorithm 1's step 3 reads the 21 subspaces' scores from one array instead of asking each
+        spline (`brdfval.sampling.adaptive.Algorithm1.lowest_psnr_subspace`).
+        """
+        self._score = (scores, int(index))
+        self._publish()
+
+    def _publish(self) -> None:
+        if self._score is not None:
+            scores, index = self._score
+            scores[index] = self.sse / self.m if self.n < self.m else -1.0
+
+    def copy(self) -> IncrementalSpline:
+        """An independent copy of the state (the kernel and truth, read-only here, are shared).
+
+        The copy evolves bit for bit as the original would: every array is copied with its
+        capacity. It publishes no score until `publish_score` is called on it.
+        """
+        new = object.__new__(IncrementalSpline)
+        shared = (id(self.K), id(self.truth))
+        new.__dict__.update({k: v.copy() if isinstance(v, np.ndarray) and id(v) not in shared else v
+                             for k, v in self.__dict__.items()})
+        new._score = None
+        return new
+
     def _grow(self) -> None:
         cap = 2 * len(self._nodes)
         rows, nodes = np.empty((cap, self.m)), np.empty(cap, dtype=np.int64)
-        inv, coef = np.empty((cap + 1, cap + 1)), np.zeros((cap + 1, self.C))
+        inv, coef = np.zeros((cap + 1, cap + 1)), np.zeros((cap + 1, self.C))
         rows[: self.n], nodes[: self.n] = self._rows[: self.n], self._nodes[: self.n]
         inv[: self.n + 1, : self.n + 1] = self._inv[: self.n + 1, : self.n + 1]
         coef[: self.n + 1] = self._coef[: self.n + 1]
         self._rows, self._nodes, self._inv, self._coef = rows, nodes, inv, coef
+        self._square, self._border = np.empty((cap + 1) ** 2), np.empty(cap + 1)
+        self._padded = np.zeros(cap + 1)
 
     def _reinvert(self) -> None:
         n = self.n
@@ -365,9 +425,9 @@ class IncrementalSpline:
     def _full_recon(self) -> None:
         n = self.n
         if n == 0:
-            self.recon = np.zeros_like(self.truth, dtype=np.float64)
+            self.recon.fill(0.0)
         else:
-            self.recon = self._kernel_sum(self._coef[1 : n + 1], n) + self._coef[0]
+            self.recon[...] = self._kernel_sum(self._coef[1 : n + 1], n) + self._coef[0]
 
     def _finish(self) -> None:
         n = self.n
@@ -375,24 +435,55 @@ class IncrementalSpline:
         if self._updates >= self.refresh:
             self._reinvert()
             self._full_recon()
-        diff = self.recon - self.truth
+        diff = np.subtract(self.recon, self.truth, out=self._diff)
         err = np.einsum("ij,ij->i", diff, diff)
         err *= 1.0 / 3.0
         err[self._nodes[:n]] = 0.0
         self.node_error = err
         self.sse = float(err.sum())
+        self._publish()
 
     def _convolve(self, w: NDArray, count: int) -> NDArray:
         """``sum_j w_j G(x - x_j)`` at every node as a circular convolution (FFT)."""
-        g_hat, a, b, mirror = self._fft
+        g_hat, a, b, flat, mirror = self._fft
         nodes = self._nodes[:count]
+        if w.ndim == 1 and _pocketfft is not None:
+            # one weight vector (every add/remove): the transforms scipy.fft.rfft2/irfft2 run
+            # (same plan, same normalisation, so the same bits) without their argument handling
+            image = self._image
+            image.fill(0.0)
+            pixels = image.reshape(-1)
+            pixels[flat[nodes]] = w
+            if mirror is not None:  # each sample also stands at its mirror image (diagonal nodes: twice)
+                pixels[mirror[nodes]] += w
+            spectrum = _pocketfft.r2c(image, (0, 1), True, 0, None, 1)
+            spectrum *= g_hat
+            return _pocketfft.c2r(spectrum, (0, 1), N_PHI, False, 2, None, 1).reshape(-1).take(flat)
         wt = w.T
         image = np.zeros(wt.shape[:-1] + (N_PHI, N_PHI))
         image[..., a[nodes], b[nodes]] = wt
-        if mirror:  # each sample also stands at its mirror image (diagonal nodes: twice)
+        if mirror is not None:
             image[..., b[nodes], a[nodes]] += wt
         out = scipy.fft.irfft2(scipy.fft.rfft2(image) * g_hat, s=(N_PHI, N_PHI))
         return out[..., a, b].T
+
+    def _rank1_rows(self, x: NDArray, y: NDArray, rows: int, sign: float) -> None:
+        """``inv[:rows, :len(y)] += sign * x y^T``, as the separately rounded ``x_i y_k`` added.
+
+        The update runs over whole padded rows of the inverse's storage (one contiguous range,
+        the padding columns getting ``x_i * 0``), so numpy and BLAS see one long vector instead
+        of ``rows`` short ones; padding columns are overwritten before they are ever read.
+        """
+        padded = self._padded
+        padded[: len(y)] = y
+        padded[len(y):] = 0.0
+        width = len(padded)
+        flat = self._inv.reshape(-1)[: rows * width]
+        term = _outer_into(x, padded, self._square[: rows * width].reshape(rows, width)).reshape(-1)
+        if sign > 0:
+            flat += term
+        else:
+            flat -= term
 
     # --- updates -----------------------------------------------------------------------------
     def add(self, node: int) -> None:
@@ -409,26 +500,28 @@ class IncrementalSpline:
             d = row[node]
             self._inv[:2, :2] = [[-d, 1.0], [1.0, 0.0]]
             self._coef[0], self._coef[1] = y, 0.0
-            self.recon = np.broadcast_to(y, self.truth.shape).astype(np.float64)
+            self.recon[...] = y
         else:
             inv = self._inv[: n + 1, : n + 1]
             coef = self._coef[: n + 1]
-            b = np.empty(n + 1)
+            b = self._border[: n + 1]
             b[0] = 1.0
-            b[1:] = row[self._nodes[:n]]
+            np.take(row, self._nodes[:n], out=b[1:])
             u = inv @ b
             s = row[node] - b @ u
             # bordered inverse and solution: e = (f(x_new) - y_new) / s; the interpolant changes
             # by -h e with h(x) = K(x, x_new) - u_0 - sum_j u_j K(x, x_j) (one kernel sum)
             e = (b @ coef - y) / s
             h = row - u[0] - self._kernel_sum(u[1:], n)
-            coef += np.outer(u, e)
+            coef += u[:, None] * e
             self._coef[n + 1] = -e
-            inv += np.outer(u, u / s)
-            self._inv[: n + 1, n + 1] = -u / s
-            self._inv[n + 1, : n + 1] = -u / s
+            us = u / s
+            self._rank1_rows(u, us, n + 1, 1.0)
+            np.negative(us, out=us)
+            self._inv[: n + 1, n + 1] = us
+            self._inv[n + 1, : n + 1] = us
             self._inv[n + 1, n + 1] = 1.0 / s
-            self.recon -= np.outer(h, e)
+            self.recon -= _outer_into(h, e, self._column)
         self._rows[n] = row
         self._nodes[n] = node
         self.sampled[node] = True
@@ -457,11 +550,11 @@ class IncrementalSpline:
             # q(x) = v_0 + sum_j v_j K(x, x_j) over all current slots (one kernel sum)
             c_last = self._coef[n].copy()
             q = v[0] + self._kernel_sum(v[1:], n)
-            self.recon -= np.outer(q, c_last)
-            self._coef[:n] -= np.outer(v[:n], c_last)
-            B[:n, :n] -= np.outer(B[:n, n], v[:n])
+            self.recon -= _outer_into(q, c_last, self._column)
+            self._coef[:n] -= v[:n, None] * c_last
+            self._rank1_rows(B[:n, n], v[:n], n, -1.0)
         else:
-            self.recon = np.zeros_like(self.truth, dtype=np.float64)
+            self.recon.fill(0.0)
         self.sampled[node] = False
         self.n = n - 1
         self._finish()

@@ -87,6 +87,10 @@ class Algorithm1:
             IncrementalSpline(s.kind, compress_columns(truth[s.sample_ids], compress), capacity=64)
             for s in self.subspaces
         ]
+        # step 3's scores (each subspace's mean node error), kept current by the splines themselves
+        self._scores = np.empty(len(self.splines))
+        for k, sp in enumerate(self.splines):
+            sp.publish_score(self._scores, k)
         self.reserved: set[int] = set()
         sub_of, node_of = _id_to_location()
         for rid in np.unique(np.asarray(list(reserved), dtype=np.int64)):
@@ -142,9 +146,12 @@ class Algorithm1:
                 sp.add(int(np.argmin(np.einsum("ij,ij->i", d, d))))
 
     def lowest_psnr_subspace(self) -> int:
-        """Step 3: index of the subspace of lowest PSNR among those with an unsampled node."""
-        mse = np.array([sp.mse if sp.n < sp.m else -1.0 for sp in self.splines])
-        return int(np.argmax(mse))
+        """Step 3: index of the subspace of lowest PSNR among those with an unsampled node.
+
+        The largest mean node error (``-1`` where every node is sampled), read from the scores
+        each spline publishes after every update (`IncrementalSpline.publish_score`).
+        """
+        return int(np.argmax(self._scores))
 
     def max_error_node(self, subspace: int) -> int:
         """Step 4's location: the unsampled node of largest error in ``subspace``."""
