@@ -34,12 +34,14 @@ with precomputed kernel rows. The paper reports 70 minutes for 1438 samples of o
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from brdfval.data.formats.pattern import SamplingPattern
@@ -52,8 +54,8 @@ from brdfval.sampling._database import compress_columns
 from brdfval.sampling.measurement import Measurer, SamplingResult
 from brdfval.sampling.method import Artefact, MethodContext, PatternProducer, SamplingMethod
 
-__all__ = ["Algorithm1", "adaptive_pattern", "DEFAULT_PASSES", "AdaptiveParameters", "ADAPTIVE_PATTERN",
-           "METHOD"]
+__all__ = ["Algorithm1", "Algorithm1Result", "adaptive_pattern", "adaptive_patterns", "DEFAULT_PASSES",
+           "AdaptiveParameters", "ADAPTIVE_PATTERN", "METHOD"]
 
 #: Refinement passes (steps 6-7) by default; see benchmarks/RESULTS.md for the PSNR-vs-passes curve.
 DEFAULT_PASSES = 2
@@ -189,8 +191,19 @@ class Algorithm1:
             if progress is not None:
                 progress.update(1)
 
-    def run(self, count: int, passes: int = DEFAULT_PASSES, progress: bool = False) -> NDArray:
-        """Steps 1-7; returns the sample ids of the best pattern seen (see the module docstring)."""
+    def copy(self) -> Algorithm1:
+        """An independent copy of the state that evolves bit for bit as this one would."""
+        new = object.__new__(Algorithm1)
+        new.__dict__.update(self.__dict__)
+        new.splines = [sp.copy() for sp in self.splines]
+        new._scores = self._scores.copy()
+        for k, sp in enumerate(new.splines):
+            sp.publish_score(new._scores, k)
+        new.reserved = set(self.reserved)
+        new.history = list(self.history)
+        return new
+
+    def _check_count(self, count: int) -> None:
         n_sub = len(self.subspaces)
         minimum = self.count + sum(1 for sp in self.splines if sp.n == 0)
         if not minimum <= count <= N_RECIPROCAL_SAMPLES:
@@ -199,20 +212,102 @@ class Algorithm1:
                 f"{' plus the reserved ones' if self.reserved else ''}) and {N_RECIPROCAL_SAMPLES} "
                 f"samples, got {count}"
             )
-        bar = tqdm(total=count + passes * count, desc="adaptive", unit="step", disable=not progress)
-        self.step1()
-        bar.update(self.count)
-        self.grow(count, bar)
+
+    def _refine(self, passes: int, progress=None) -> NDArray:
+        """Steps 6-7 from the state after step 5; the best pattern seen (module docstring)."""
         best_sse, best_ids = self.sse, self.sample_ids()
         self.history = [("step 5", self.psnr)]
         for p in range(passes):
-            self.refine_pass(bar)
+            self.refine_pass(progress)
             self.history.append((f"pass {p + 1}", self.psnr))
             if self.sse < best_sse:
                 best_sse, best_ids = self.sse, self.sample_ids()
-        bar.close()
         self.best_sse = best_sse
         return best_ids
+
+    def run(self, count: int, passes: int = DEFAULT_PASSES, progress: bool = False) -> NDArray:
+        """Steps 1-7; returns the sample ids of the best pattern seen (see the module docstring)."""
+        (result,) = self.run_counts([count], passes=passes, progress=progress)
+        return result.sample_ids
+
+    def run_counts(self, counts: Iterable[int], passes: int = DEFAULT_PASSES,
+                   progress: bool = False) -> list[Algorithm1Result]:
+        """Steps 1-7 for several counts in one run: one result per count, in the order given.
+
+        Steps 2-5 do not depend on the count they stop at, so the additions that reach a smaller
+        count are the first additions towards a larger one: the samples are added once, in
+        ascending order of the counts, and at each count a copy of the state (`copy`, bit for
+        bit) is refined (steps 6-7) while the original grows on. Each result is the one
+        ``Algorithm1(...).run(count, passes)`` returns, exactly; this object ends in the state
+        of the largest count (its `history` and ``best_sse``).
+        """
+        counts = [int(c) for c in counts]
+        for c in counts:
+            self._check_count(c)
+        order = sorted(set(counts))
+        bar = tqdm(total=sum(c + passes * c for c in order), desc="adaptive", unit="step",
+                   disable=not progress)
+        self.step1()
+        bar.update(self.count)
+        done: dict[int, Algorithm1Result] = {}
+        for k, c in enumerate(order):
+            t0 = time.perf_counter()
+            self.grow(c, bar)
+            state = self if k == len(order) - 1 else self.copy()
+            ids = state._refine(int(passes), bar)
+            done[c] = Algorithm1Result(ids, list(state.history), float(state.best_sse),
+                                       time.perf_counter() - t0)
+        bar.close()
+        return [done[c] for c in counts]
+
+
+@dataclass(frozen=True)
+class Algorithm1Result:
+    """One count's outcome of `Algorithm1.run_counts`.
+
+    Attributes
+    ----------
+    sample_ids
+        Reciprocal-sample ids of the best pattern seen, ascending.
+    history
+        ``(stage, PSNR)`` after step 5 and after each pass.
+    best_sse
+        Total node error of that pattern.
+    seconds
+        This count's share of the run: the additions since the previous (smaller) count and its
+        refinement passes; the shares of a run add up to its time.
+    """
+
+    sample_ids: NDArray
+    history: list[tuple[str, float]]
+    best_sse: float
+    seconds: float
+
+
+def adaptive_patterns(
+    table: BRDFTable, counts: Iterable[int], passes: int = DEFAULT_PASSES, progress: bool = False
+) -> list[SamplingPattern]:
+    """Algorithm 1 (Section 6) for one material at several counts in one run (`Algorithm1.run_counts`).
+
+    Each pattern is exactly ``adaptive_pattern(table, count, passes)``; steps 2-5 run once, up
+    to the largest count. Each pattern's ``seconds`` parameter is its count's share of the run
+    (`Algorithm1Result.seconds`). The linear algebra runs on one BLAS thread.
+    """
+    # one BLAS thread: the updates are products of a few hundred, where threads only add
+    # synchronisation (and on a busy machine cost several times the work)
+    with threadpool_limits(limits=1):
+        algo = Algorithm1(sample_values(table.values))
+        results = algo.run_counts(counts, passes=int(passes), progress=progress)
+    return [
+        SamplingPattern(
+            reciprocal_positions()[r.sample_ids],
+            method="adaptive",
+            source_material=table.name,
+            parameters={"passes": int(passes), "psnr_history": [[k, round(v, 4)] for k, v in r.history],
+                        "seconds": round(r.seconds, 4)},
+        )
+        for r in results
+    ]
 
 
 def adaptive_pattern(
@@ -234,16 +329,11 @@ def adaptive_pattern(
     Returns
     -------
     SamplingPattern
-        ``method="adaptive"``, parameters recording ``passes`` and the PSNR after each pass.
+        ``method="adaptive"``, parameters recording ``passes``, the PSNR after each pass and the
+        ``seconds`` the run took.
     """
-    algo = Algorithm1(sample_values(table.values))
-    ids = algo.run(int(count), passes=int(passes), progress=progress)
-    return SamplingPattern(
-        reciprocal_positions()[ids],
-        method="adaptive",
-        source_material=table.name,
-        parameters={"passes": int(passes), "psnr_history": [[k, round(v, 4)] for k, v in algo.history]},
-    )
+    (pattern,) = adaptive_patterns(table, [int(count)], passes=passes, progress=progress)
+    return pattern
 
 
 # --- the method ----------------------------------------------------------------------------------
@@ -259,14 +349,14 @@ class AdaptiveParameters:
 
 def _compute_patterns(table: BRDFTable, counts: list[int], parameters: dict[str, Any], progress: bool = False,
                       threads: int = 1) -> list[SamplingPattern]:
-    passes = int(parameters["passes"])
-    return [adaptive_pattern(table, int(c), passes=passes, progress=progress) for c in counts]
+    return adaptive_patterns(table, counts, passes=int(parameters["passes"]), progress=progress)
 
 
 #: Algorithm 1 on one material: the artefact behind *adaptive*, and the template patterns of
-#: *proposed1* and the *oracle* (one per database material and count).
+#: *proposed1* and the *oracle* (one per database material and count). ``batch_counts``: the
+#: experiment asks for all counts of a material at once, computed in one run (`adaptive_patterns`).
 ADAPTIVE_PATTERN = PatternProducer("adaptive", modules=(__name__,), compute=_compute_patterns,
-                                   per_material=True)
+                                   per_material=True, batch_counts=True)
 
 
 def _artefacts(context: MethodContext) -> list[Artefact]:

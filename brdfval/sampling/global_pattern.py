@@ -19,6 +19,7 @@ materials' errors are summed on their own (relative) scales, as the paper's PSNR
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,7 +36,7 @@ from brdfval.sampling.adaptive import DEFAULT_PASSES, Algorithm1
 from brdfval.sampling.measurement import Measurer, SamplingResult, rotate_positions
 from brdfval.sampling.method import Artefact, MethodContext, PatternProducer, SamplingMethod
 
-__all__ = ["global_pattern", "alignment_sample_ids", "rotate_pattern", "pattern_for_query",
+__all__ = ["global_pattern", "global_patterns", "alignment_sample_ids", "rotate_pattern", "pattern_for_query",
            "GlobalParameters", "GLOBAL_PATTERN", "METHOD"]
 
 
@@ -75,6 +76,28 @@ def global_pattern(
         Energy fraction dropped when compressing the stacked truth (`Algorithm1`); the
         benchmark records its effect on the PSNR. None: no compression.
     """
+    (pattern,) = global_patterns(db, [count], passes=passes, workers=workers, progress=progress,
+                                 reserve_alignment=reserve_alignment, align=align, compress=compress)
+    return pattern
+
+
+def global_patterns(
+    db: Any,
+    counts: Iterable[int],
+    passes: int = DEFAULT_PASSES,
+    workers: int = 2,
+    progress: bool = False,
+    reserve_alignment: bool = True,
+    align: bool = True,
+    compress: float | None = 1e-9,
+) -> list[SamplingPattern]:
+    """`global_pattern` for several counts in one run of Algorithm 1 (`Algorithm1.run_counts`).
+
+    The database is aligned, stacked and compressed once and the samples are added once, up to
+    the largest count; each pattern is exactly ``global_pattern(db, count, ...)`` (parameters as
+    there, plus ``seconds``, the count's share of the run). Memory: one copy of the algorithm's
+    state besides the original while a smaller count is refined.
+    """
     transform = None
     if align:
 
@@ -86,21 +109,25 @@ def global_pattern(
     with threadpool_limits(limits=max(1, int(workers))):
         algo = Algorithm1(truth, reserved=reserved, compress=compress)
         del truth
-        ids = algo.run(int(count), passes=int(passes), progress=progress)
+        results = algo.run_counts([int(c) for c in counts], passes=int(passes), progress=progress)
     names = database_names(db)
-    return SamplingPattern(
-        reciprocal_positions()[ids],
-        method="global",
-        source_material=f"database of {len(names)} materials",
-        parameters={
-            "passes": int(passes),
-            "reserved_alignment_samples": int(len(reserved)),
-            "compress": compress,
-            "aligned": bool(align),
-            "materials": len(names),
-            "psnr_history": [[k, round(v, 4)] for k, v in algo.history],
-        },
-    )
+    return [
+        SamplingPattern(
+            reciprocal_positions()[r.sample_ids],
+            method="global",
+            source_material=f"database of {len(names)} materials",
+            parameters={
+                "passes": int(passes),
+                "reserved_alignment_samples": int(len(reserved)),
+                "compress": compress,
+                "aligned": bool(align),
+                "materials": len(names),
+                "psnr_history": [[k, round(v, 4)] for k, v in r.history],
+                "seconds": round(r.seconds, 4),
+            },
+        )
+        for r in results
+    ]
 
 
 def rotate_pattern(pattern: SamplingPattern, steps: int) -> SamplingPattern:
@@ -144,8 +171,8 @@ def _compute_patterns(db: Any, counts: list[int], parameters: dict[str, Any], pr
                       threads: int = 2) -> list[SamplingPattern]:
     if db is None:
         raise BRDFValueError("the global pattern needs a database")
-    return [global_pattern(db, int(c), passes=int(parameters["passes"]), workers=threads, progress=progress,
-                           align=bool(parameters["align"]), compress=parameters["compress"]) for c in counts]
+    return global_patterns(db, counts, passes=int(parameters["passes"]), workers=threads, progress=progress,
+                           align=bool(parameters["align"]), compress=parameters["compress"])
 
 
 #: The global pattern of a database and count (in the aligned frame).
