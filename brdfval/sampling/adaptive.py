@@ -27,9 +27,18 @@ of step 6 is a greedy move that can lose PSNR, so returning its last state could
 not refining at all.
 
 Speed: only the subspace a change touches is updated, by bordering or downdating the inverse of
-its spline system (`IncrementalSpline`), and its reconstruction at all nodes is one matrix product
-with precomputed kernel rows. The paper reports 70 minutes for 1438 samples of one BRDF; see
-``benchmarks/bench_adaptive.py``.
+its spline system (`IncrementalSpline`), and its reconstruction at all nodes is one kernel sum
+(a product with precomputed kernel rows, or an FFT convolution for many samples). An update
+costs ``O(n^2)`` for the ``n`` samples of that subspace (up to ~400 of 2304 at 1438 samples),
+and the refinement passes, ``2 * count`` updates each, take most of the time. The rank-1
+updates run as single BLAS/numpy calls over preallocated buffers and each spline publishes its
+step-3 score into one array, with the same floating-point operations as the plain formulas: the
+patterns are bit for bit those of the code before (tested against a frozen copy of it). Steps
+2-5 do not depend on the count they stop at, so `Algorithm1.run_counts` / `adaptive_patterns`
+add the samples once for several counts and refine a copy of the state at each
+(``ADAPTIVE_PATTERN`` gets all counts of a material together). The paper reports 70 minutes for
+1438 samples of one BRDF; this takes well under a second on one core (see
+``benchmarks/bench_adaptive.py``).
 """
 
 from __future__ import annotations

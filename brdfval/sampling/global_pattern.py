@@ -175,8 +175,10 @@ def _compute_patterns(db: Any, counts: list[int], parameters: dict[str, Any], pr
                            align=bool(parameters["align"]), compress=parameters["compress"])
 
 
-#: The global pattern of a database and count (in the aligned frame).
-GLOBAL_PATTERN = PatternProducer("global", modules=(__name__,), compute=_compute_patterns)
+#: The global pattern of a database and count (in the aligned frame). ``batch_counts``: the
+#: experiment asks for every count at once, and one run serves them (`global_patterns`: the
+#: database is aligned, stacked and compressed once, the samples added once).
+GLOBAL_PATTERN = PatternProducer("global", modules=(__name__,), compute=_compute_patterns, batch_counts=True)
 
 
 def _artefacts(context: MethodContext) -> list[Artefact]:
