@@ -34,7 +34,10 @@ All three RGB channels (or all channels of a whole database) are solved with one
 a multi-column right-hand side. `IncrementalSpline` keeps the inverse of the bordered system and
 updates it in ``O(n^2)`` when a node is added (bordering) or removed (block-inverse downdate), and
 evaluates the reconstruction at every node as one matrix product with the precomputed kernel
-rows: the machinery that makes Algorithm 1 take seconds (Section 6 reports 70 minutes).
+rows (an FFT convolution for many samples): the machinery that makes Algorithm 1 take about a
+second per BRDF (Section 6 reports 70 minutes). Its updates perform the same floating-point
+operations as the plain formulas, only without temporaries, so its results are bit for bit
+reproducible against the straightforward implementation (tests/sampling/test_adaptive_identity.py).
 
 The private flags ``periodic=False`` (planar ``r^2 log r`` with a linear polynomial, azimuths not
 wrapped) and ``mirror=False`` (diagonal subspaces not symmetrised) exist for tests and benchmarks
