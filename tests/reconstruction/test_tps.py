@@ -131,3 +131,23 @@ def test_incremental_refuses_bad_updates():
         sp.add(5)
     with pytest.raises(ValueError, match="no sample"):
         sp.remove(6)
+
+
+def test_incremental_publishes_its_score_and_copies_independently():
+    """Step 3 reads each spline's mean node error from one array (-1 once every node is sampled)."""
+    rng = np.random.default_rng(5)
+    truth = rng.random((48, 3))
+    scores = np.zeros(2)
+    sp = IncrementalSpline("line", truth, capacity=8)
+    sp.publish_score(scores, 1)
+    assert scores[1] == sp.mse and scores[0] == 0.0
+    for node in rng.permutation(48)[:20]:
+        sp.add(node)
+        assert scores[1] == sp.mse
+    twin = sp.copy()
+    sp.remove(sp.nodes[3])
+    assert scores[1] == sp.mse != twin.mse  # the copy neither publishes nor shares state
+    assert twin.n == 20 and sp.n == 19
+    for node in np.flatnonzero(~sp.sampled):
+        sp.add(node)
+    assert sp.n == 48 and scores[1] == -1.0
