@@ -72,7 +72,7 @@ def measure(count: int, counts: tuple[int, ...], together: bool) -> dict:
         node_kernel(kind)  # built once per process (cached), not part of a run
     adaptive_pattern(tables[0], 100, passes=1)  # warm-up: imports, FFT plans
     out: dict = {"names": [t.name for t in tables], "wall": [], "cpu": [], "ids": [],
-                 "separate": [], "together": []}
+                 "separate": [], "together": [], "separate_cpu": [], "together_cpu": []}
     for t in tables:
         pattern, wall, cpu = _timed(lambda t=t: adaptive_pattern(t, count, passes=DEFAULT_PASSES))
         out["wall"].append(wall)
@@ -81,15 +81,20 @@ def measure(count: int, counts: tuple[int, ...], together: bool) -> dict:
         print(f"    {t.name:<18} {count}: wall {wall:6.2f} s  CPU {cpu:5.2f} s", file=sys.stderr, flush=True)
     if counts:
         for t in tables:
-            out["separate"].append(sum(_timed(lambda c=c, t=t: adaptive_pattern(t, c))[1] for c in counts))
+            runs = [_timed(lambda c=c, t=t: adaptive_pattern(t, c)) for c in counts]
+            out["separate"].append(sum(r[1] for r in runs))
+            out["separate_cpu"].append(sum(r[2] for r in runs))
+            one = ""
             if together:
                 from brdfval.sampling.adaptive import adaptive_patterns
 
-                out["together"].append(_timed(lambda t=t: adaptive_patterns(t, list(counts)))[1])
-            one = f"  one run {out['together'][-1]:6.2f} s" if together else ""
-            print(f"    {t.name:<18} counts {' '.join(map(str, counts))}: "
-                  f"separate {out['separate'][-1]:6.2f} s"
-                  + one, file=sys.stderr, flush=True)
+                _, wall, cpu = _timed(lambda t=t: adaptive_patterns(t, list(counts)))
+                out["together"].append(wall)
+                out["together_cpu"].append(cpu)
+                one = f"  one run: wall {wall:6.2f} s CPU {cpu:6.2f} s"
+            print(f"    {t.name:<18} counts {' '.join(map(str, counts))}: separate: wall "
+                  f"{out['separate'][-1]:6.2f} s CPU {out['separate_cpu'][-1]:6.2f} s" + one,
+                  file=sys.stderr, flush=True)
     return out
 
 
@@ -106,15 +111,17 @@ def _summary(label: str, res: dict, count: int) -> None:
     wall, cpu = np.asarray(res["wall"]), np.asarray(res["cpu"])
     print(f"  {label}: {count} samples, wall per BRDF median {np.median(wall):.2f} s, "
           f"max {wall.max():.2f} s; CPU median {np.median(cpu):.2f} s, max {cpu.max():.2f} s")
-    if res["separate"]:
-        sep = np.asarray(res["separate"])
+    for clock in ("", "_cpu"):
+        if not res["separate" + clock]:
+            continue
+        sep = np.asarray(res["separate" + clock])
         line = (f"  {label}: counts {'+'.join(map(str, COUNTS))} as five separate runs: "
                 f"median {np.median(sep):.2f} s")
-        if res["together"]:
-            tog = np.asarray(res["together"])
+        if res["together" + clock]:
+            tog = np.asarray(res["together" + clock])
             line += (f"; in one run: median {np.median(tog):.2f} s, max {tog.max():.2f} s "
-                     f"(x{np.median(sep / tog):.2f} of separate)")
-        print(line + " per BRDF (wall)")
+                     f"(separate / one run: median x{np.median(sep / tog):.2f})")
+        print(line + f" per BRDF ({'CPU' if clock else 'wall'})")
 
 
 def passes_curve(count: int, passes: int) -> None:
