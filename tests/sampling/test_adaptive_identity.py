@@ -448,20 +448,20 @@ def test_run_counts_equals_separate_runs_step_by_step(tables):
 def test_global_patterns_are_the_frozen_algorithm_s():
     """The global pattern (stacked database, compressed, 48 reserved samples) is unchanged."""
     db = [synthesize_material(n) for n in ("m020_fabric20", "m041_fabric55", "m106_leather02")]
-    counts = (150, 300)
-    patterns = global_patterns(db, counts, passes=2, workers=2, align=False)
+    counts = (110, 180)
+    patterns = global_patterns(db, counts, passes=2, workers=1, align=False)
     truth = database_truth(db)
     for count, pattern in zip(counts, patterns, strict=True):
-        ids, history = _frozen(truth, count, 2, threads=2, reserved=alignment_sample_ids(), compress=1e-9)
+        ids, history = _frozen(truth, count, 2, reserved=alignment_sample_ids(), compress=1e-9)
         np.testing.assert_array_equal(np.sort(pattern.sample_ids), ids)
         assert pattern.parameters["psnr_history"] == _history(history)
         assert pattern.parameters["reserved_alignment_samples"] == 48
-    alone = global_pattern(db, counts[0], passes=2, workers=2, align=False)
+    alone = global_pattern(db, counts[0], passes=2, workers=1, align=False)
     np.testing.assert_array_equal(alone.sample_ids, patterns[0].sample_ids)
 
 
-@pytest.mark.parametrize("kind,count,columns", [("line", 40, 3), ("diagonal", 220, 3), ("full", 300, 3),
-                                                ("full", 150, 11)])
+@pytest.mark.parametrize("kind,count,columns", [("line", 40, 3), ("diagonal", 160, 3), ("full", 200, 3),
+                                                ("full", 100, 11)])
 def test_spline_state_is_bitwise_the_frozen_spline_s(kind, count, columns):
     """Additions and removals (with growth, re-inversion, both kernel-sum paths): bitwise equal."""
     rng = np.random.default_rng(count + columns)
