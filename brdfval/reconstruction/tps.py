@@ -288,7 +288,9 @@ def _outer_into(x: NDArray, y: NDArray, out: NDArray) -> NDArray:
     """``x y^T`` into the C-contiguous ``out`` ``(len(x), len(y))``: each entry the rounded product.
 
     BLAS ``dger`` on a zeroed matrix (``0 + x_i y_k``, one rounding: the product itself, as
-    `numpy.outer` gives it) in one call, where numpy's broadcast product loops over short rows.
+    `numpy.outer` gives it, fused multiply-add or not; only an exactly zero product may come out
+    as ``+0`` where numpy gives ``-0``, which no later sum or product can tell apart) in one call,
+    where numpy's broadcast product loops over short rows.
     """
     out.fill(0.0)
     return _dger(1.0, y, x, a=out.T, overwrite_a=True).T
