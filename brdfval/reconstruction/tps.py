@@ -289,7 +289,7 @@ def _outer_into(x: NDArray, y: NDArray, out: NDArray) -> NDArray:
 
     BLAS ``dger`` on a zeroed matrix (``0 + x_i y_k``, one rounding: the product itself, as
     `numpy.outer` gives it, fused multiply-add or not; only an exactly zero product may come out
-    as ``+0`` where numpy gives ``-0``, which no later sum or product can tell apart) in one call,
+    as ``+0`` where numpy gives ``-0``, a difference the updates never divide by) in one call,
     where numpy's broadcast product loops over short rows.
     """
     out.fill(0.0)
