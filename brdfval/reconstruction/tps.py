@@ -60,6 +60,7 @@ try:  # the transforms behind scipy.fft.rfft2 / irfft2 (IncrementalSpline calls 
     from scipy.fft._pocketfft import pypocketfft as _pocketfft
 except ImportError:  # pragma: no cover - another scipy layout: the public functions (same results)
     _pocketfft = None
+from scipy.linalg.blas import dgemm as _dgemm
 from scipy.linalg.blas import dger as _dger
 
 __all__ = [
@@ -296,6 +297,27 @@ def _outer_into(x: NDArray, y: NDArray, out: NDArray) -> NDArray:
     return _dger(1.0, y, x, a=out.T, overwrite_a=True).T
 
 
+@lru_cache(maxsize=1)
+def _gemm_adds_rounded_products() -> bool:
+    """Whether BLAS ``dgemm`` with one inner term and ``beta = 1`` updates ``C`` in place as
+    ``C + (+-x_i y_k)``, the product rounded first (as ``C += np.outer(x, y)``), on this machine.
+
+    A BLAS computes ``alpha * (0 + x_i y_k) + C``, which is that for ``alpha = +-1``; a library
+    that fused the product into ``C`` instead would not be, so it is checked once, on the shapes
+    the updates use, and `IncrementalSpline` falls back to `_outer_into` plus an add otherwise.
+    """
+    rng = np.random.default_rng(0)
+    for rows, width in ((3, 5), (65, 129), (300, 513)):
+        for alpha in (1.0, -1.0):
+            c = rng.standard_normal((rows, width))
+            x, y = rng.standard_normal(rows), rng.standard_normal(width) / 3.0
+            expected = c + alpha * np.outer(x, y)
+            out = _dgemm(alpha, y[:, None], x[None, :], beta=1.0, c=c.T, overwrite_c=True)
+            if not (np.shares_memory(out, c) and np.array_equal(c, expected)):
+                return False
+    return True
+
+
 class IncrementalSpline:
     """Periodic spline of one subspace under node additions and removals (Algorithm 1's inner loop).
 
@@ -483,6 +505,10 @@ class IncrementalSpline:
         padded[: len(y)] = y
         padded[len(y):] = 0.0
         width = len(padded)
+        if _gemm_adds_rounded_products():  # one pass over the rows instead of three
+            _dgemm(sign, padded[:, None], np.ascontiguousarray(x)[None, :], beta=1.0,
+                   c=self._inv[:rows].T, overwrite_c=True)
+            return
         flat = self._inv.reshape(-1)[: rows * width]
         term = _outer_into(x, padded, self._square[: rows * width].reshape(rows, width)).reshape(-1)
         if sign > 0:

@@ -516,3 +516,22 @@ def test_the_producer_computes_all_counts_of_a_material_in_one_run(tables, monke
     artefacts = [Artefact.of(ADAPTIVE_PATTERN, c, {"passes": 1}, name) for c in (120, 60)]
     patterns = resources.patterns(artefacts)
     assert calls == [[120, 60]] and [p.count for p in patterns] == [120, 60]
+
+
+def test_both_inverse_update_paths_are_bitwise_the_frozen_spline_s(monkeypatch):
+    """The in-place ``dgemm`` update (where this BLAS adds rounded products) and the fallback."""
+    assert isinstance(tps._gemm_adds_rounded_products(), bool)
+    for gemm in (True, False):
+        monkeypatch.setattr(tps, "_gemm_adds_rounded_products", lambda gemm=gemm: gemm)
+        rng = np.random.default_rng(11)
+        truth = rng.random((1176, 3))
+        new, old = IncrementalSpline("diagonal", truth, capacity=8), FrozenIncrementalSpline("diagonal", truth, capacity=8)
+        for step, node in enumerate(rng.permutation(1176)[:90]):
+            new.add(node)
+            old.add(node)
+            if step % 3 == 2:
+                drop = rng.choice(old.nodes)
+                new.remove(drop)
+                old.remove(drop)
+        np.testing.assert_array_equal(new.recon, old.recon)
+        np.testing.assert_array_equal(new._inv[: new.n + 1, : new.n + 1], old._inv[: old.n + 1, : old.n + 1])
