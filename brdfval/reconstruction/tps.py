@@ -331,7 +331,9 @@ class IncrementalSpline:
     circular convolution of the kernel with the weight image by FFT (``O(m log m C)``). The
     inverse is recomputed from scratch every ``refresh`` updates to keep rounding from drifting.
 
-    Every rank-1 update is written into preallocated buffers (no ``np.outer`` temporaries), and
+    Every rank-1 update runs in place or into preallocated buffers (no ``np.outer`` temporaries):
+    the inverse's as one ``dgemm`` over its whole padded rows where this BLAS adds the rounded
+    products (`_gemm_adds_rounded_products`), else as a ``dger`` product plus an add. And
     the one-vector convolutions call the transforms behind `scipy.fft.rfft2` / `scipy.fft.irfft2`
     directly on a preallocated image: the same floating-point operations in the same order as
     the straightforward formulas, so the results (and Algorithm 1's choices) are bit for bit

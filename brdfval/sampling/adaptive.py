@@ -37,8 +37,8 @@ patterns are bit for bit those of the code before (tested against a frozen copy 
 2-5 do not depend on the count they stop at, so `Algorithm1.run_counts` / `adaptive_patterns`
 add the samples once for several counts and refine a copy of the state at each
 (``ADAPTIVE_PATTERN`` gets all counts of a material together). The paper reports 70 minutes for
-1438 samples of one BRDF; this takes well under a second on one core (see
-``benchmarks/bench_adaptive.py``).
+1438 samples of one BRDF; this takes under a second on one core (median over the benchmark's
+materials; ``benchmarks/bench_adaptive.py`` prints it next to the previous code's figure).
 """
 
 from __future__ import annotations
