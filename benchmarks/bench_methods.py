@@ -4,9 +4,8 @@ Paper (one core of an Intel Xeon E5-2643): proposed1 2 s, proposed2 about 2 min,
 lin.comb. pattern search about one day (33 iterations); linbasis (Ali et al. 2012) has no
 figure there. Targets here: proposed1 < 50 ms, proposed2 < 1 s, slices < 1 s, lin.comb. and
 linbasis searches < 10 min. Every figure is taken on one BLAS thread (the experiment's workers run
-one each) and printed next to the figure before the 2026-12-20 speed-up ("before": measured with
-this script on the shared 2-core machine, load average in brackets, proposed2 before that on
-database v2: 3.97 s quiet) and the paper's.
+one each) and printed next to the figure before the 2026-12-20 speed-up ("before": commit bfa675b's
+code, load average in brackets; proposed2 before that on database v2: 3.97 s quiet) and the paper's.
 
 Run: ``.venv/bin/python benchmarks/bench_methods.py [--db DIR] [--count 1438] [--query NAME]
 [--check K]``. The built-in 150-material database is used (built when missing). proposed1 is
@@ -37,11 +36,12 @@ __all__ = ["main"]
 
 PAPER = {"proposed1": "2 s", "proposed2": "~2 min", "slices": "8 s", "lincomb": "~1 day", "linbasis": "-"}
 TARGET = {"proposed1": 0.05, "proposed2": 1.0, "slices": 1.0, "lincomb": 600.0, "linbasis": 600.0}
-#: Before the speed-up (commit bfa675b), query m072_fabric107, 1438 samples, one BLAS thread, on
-#: the shared 2-core machine (load average 4.2-4.6); linbasis was measured later with bfa675b's
-#: code (load 4.8, its basis computed, as here).
-BEFORE = {"proposed1": "0.016 s [4.2]", "proposed2": "2.41 s [4.2]", "slices": "0.19 s [4.2]",
-          "lincomb": "1.29 s [4.6]", "linbasis": "1.23 s [4.8]"}
+#: Before the speed-up (commit bfa675b's own bench_methods.py), query m072_fabric107, 1438 samples,
+#: one BLAS thread, on the quiet 2-core machine (2026-12-20 12:51 UTC, load average 0.5); linbasis
+#: (not in that script) was measured with bfa675b's code on the shared machine (load 4.8, its
+#: basis computed, as here).
+BEFORE = {"proposed1": "0.0069 s [0.5]", "proposed2": "1.65 s [0.5]", "slices": "0.10 s [0.5]",
+          "lincomb": "0.64 s [0.5]", "linbasis": "1.23 s [4.8]"}
 PAPER_COUNTS = (297, 466, 911, 1438, 2007)
 
 

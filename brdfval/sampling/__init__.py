@@ -9,8 +9,8 @@ shared artefacts and code identity. One module per method: `adaptive` (Algorithm
 
 from __future__ import annotations
 
-from brdfval.sampling.adaptive import DEFAULT_PASSES, Algorithm1, adaptive_pattern
-from brdfval.sampling.global_pattern import alignment_sample_ids, global_pattern
+from brdfval.sampling.adaptive import DEFAULT_PASSES, Algorithm1, adaptive_pattern, adaptive_patterns
+from brdfval.sampling.global_pattern import alignment_sample_ids, global_pattern, global_patterns
 from brdfval.sampling.method import MethodContext, SamplingMethod, make_parameters
 from brdfval.sampling.registry import (
     METHODS,
@@ -40,7 +40,9 @@ __all__ = [
     "sample_source",
     "Algorithm1",
     "adaptive_pattern",
+    "adaptive_patterns",
     "global_pattern",
+    "global_patterns",
     "uniform_pattern",
     "uniform_patterns",
     "alignment_sample_ids",

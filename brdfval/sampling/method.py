@@ -84,8 +84,9 @@ class PatternProducer:
     per_material
         One pattern per database material, or one for the whole database.
     batch_counts
-        One computation serves every count (the uniform tuning), so the experiment asks for all
-        counts at once.
+        One computation serves every count, so the experiment asks for all counts (of a material)
+        at once: the uniform tuning, and Algorithm 1 for the adaptive and global patterns (the
+        greedy additions of a smaller count are a prefix of a larger one's, `Algorithm1.run_counts`).
     """
 
     name: str
