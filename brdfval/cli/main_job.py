@@ -2,7 +2,7 @@
 
 Builds (or reuses) the built-in database and prints its summary (Table 1 of Filip & Vavra 2014
 counted from the built files), then runs the sampling comparison and writes its report under
-``reports/``. The default is a subset experiment sized to finish in about ten minutes on two cores:
+``reports/``. The default is a subset experiment sized to finish in about three minutes on two cores:
 twelve query materials covering every kind of Table 1 (strong and weak anisotropy, one and two
 highlights, two colours, isotropic; fabric, wood, leather, carpet, plastic, paper, others), every
 registered method (`brdfval.sampling.METHODS`: the paper's seven, linbasis and the oracle bound), three
@@ -288,6 +288,6 @@ def run_main(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = add_command(subparsers, "main",
                     "the main job: database, sampling comparison and report (reports/main/)",
-                    "brdfval main            # subset, about 10 min on 2 cores; --full for the paper's run")
+                    "brdfval main            # subset, about 3 min on 2 cores; --full for the paper's run")
     add_main_arguments(p)
     p.set_defaults(func=run_main)
