@@ -486,14 +486,11 @@ def _graph(shared: list[dict], tasks: list[dict], n_db: int, slots: int, schedul
     return nodes, sorted(nodes, key=lambda n: (-rank[n], position[n]))
 
 
-def _run_graph(executor: _Executor, nodes: dict[str, _Node], order: list[str],
-               prepare: Callable[[_Node], None]) -> Iterable[tuple[_Node, dict[str, Any]]]:
-    """Run ``nodes``, each once every node it waits for is done, the most urgent ready one first.
-
-    Yields ``(node, result)`` as they finish; a node's dependents are released after the caller
-    has taken its result (``prepare(node)`` is called just before a node is submitted, so it sees
-    every result of what the node waits for).
-    """
+def _graph_state(nodes: Mapping[str, _Node], order: list[str]
+                 ) -> tuple[dict[str, int], dict[str, set[str]], dict[str, list[str]], list[tuple[int, str]]]:
+    """The start of a list schedule shared by `_run_graph` and `simulate_schedule`: each node's
+    priority (earlier in ``order`` = more urgent), what it still waits for, who waits for it, and
+    the heap of the nodes ready now."""
     priority = {name: len(order) - i for i, name in enumerate(order)}
     waiting = {name: set(node.deps) for name, node in nodes.items()}
     dependents: dict[str, list[str]] = {}
@@ -502,6 +499,18 @@ def _run_graph(executor: _Executor, nodes: dict[str, _Node], order: list[str],
             dependents.setdefault(d, []).append(node.name)
     ready = [(-priority[n], n) for n in order if not waiting[n]]
     heapq.heapify(ready)
+    return priority, waiting, dependents, ready
+
+
+def _run_graph(executor: _Executor, nodes: dict[str, _Node], order: list[str],
+               prepare: Callable[[_Node], None]) -> Iterable[tuple[_Node, dict[str, Any]]]:
+    """Run ``nodes``, each once every node it waits for is done, the most urgent ready one first.
+
+    Yields ``(node, result)`` as they finish; a node's dependents are released after the caller
+    has taken its result (``prepare(node)`` is called just before a node is submitted, so it sees
+    every result of what the node waits for).
+    """
+    priority, waiting, dependents, ready = _graph_state(nodes, order)
     inflight: dict[Any, str] = {}
     while ready or inflight:
         while ready and (executor.capacity is None or len(inflight) < executor.capacity):
@@ -526,14 +535,7 @@ def simulate_schedule(nodes: Mapping[str, _Node], order: list[str], slots: int,
     node. ``seconds`` gives each node's time (measured; default: its estimated ``cost``).
     """
     seconds = seconds or {}
-    priority = {name: len(order) - i for i, name in enumerate(order)}
-    waiting = {name: set(node.deps) for name, node in nodes.items()}
-    dependents: dict[str, list[str]] = {}
-    for node in nodes.values():
-        for d in node.deps:
-            dependents.setdefault(d, []).append(node.name)
-    ready = [(-priority[n], n) for n in order if not waiting[n]]
-    heapq.heapify(ready)
+    priority, waiting, dependents, ready = _graph_state(nodes, order)
     running: list[tuple[float, str]] = []
     now = 0.0
     while ready or running:
