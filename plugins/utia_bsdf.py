@@ -254,7 +254,7 @@ def _define(mi: Any, dr: Any) -> type:
                 return
             _warned_energy.add(key)
             warnings.warn(
-                f"utia BSDF {self.m_name!r}: the table's directional albedo reaches {top:.3g} (> 1): it "
+                f"utia BSDF {self.m_name!r}: the table's directional albedo reaches {top:.3f} (> 1): it "
                 "reflects more energy than it receives. Set max_albedo=1 to scale it down uniformly; "
                 "`brdfval info FILE` reports the albedo per direction.",
                 UTIAEnergyWarning, stacklevel=4,

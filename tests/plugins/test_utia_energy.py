@@ -96,7 +96,7 @@ def test_energy_gain_warns_once_and_max_albedo_bounds_it(mi):
         first = mi.load_dict(bm.utia_dict(table))
         mi.load_dict(bm.utia_dict(table, rotation=10.0))
     energy = [w for w in caught if issubclass(w.category, bm.UTIAEnergyWarning)]
-    assert len(energy) == 1 and f"reaches {top:.3g}" in str(energy[0].message)
+    assert len(energy) == 1 and f"reaches {top:.3f}" in str(energy[0].message)
     assert "max_albedo=1" in str(energy[0].message)
     with warnings.catch_warnings():
         warnings.simplefilter("error", bm.UTIAEnergyWarning)
