@@ -6,7 +6,8 @@ the view nodes (`brdfval_mitsuba.utia_tables`), interpolated bilinearly in
 ``(u, phi) = (sin^2 theta_v, phi_v)`` inside each view cell. Because ``du dphi = 2 cos(theta)
 dw``, the density in solid angle is ``g(u, phi) cos(theta_v) / T_n`` with ``T_n = integral g du
 dphi / 2``: continuous, shaped like ``f cos``. It is sampled by choosing a cell from the node's
-discrete CDF (``drjit.binary_search``) and then a point with ``mitsuba.warp.square_to_bilinear``.
+alias table (one gather, `brdfval_mitsuba.utia_tables.alias_table`) and then a point with
+``mitsuba.warp.square_to_bilinear``.
 
 The four incident nodes around ``wi`` (bilinear weights ``w_k``, the lookup's) are mixed with
 probabilities ``w_k T_k / sum w_k T_k``, so the mixture density is ``cos(theta_v) sum_k w_k g_k /
@@ -15,7 +16,9 @@ sum_k w_k T_k``: the interpolated BRDF shape. A cosine-weighted lobe is mixed in
 sampled direction's view cell follows without the ``acos``/``atan2`` of a direction.
 
 Mitsuba's ``MarginalContinuous2D2`` (bilinear, parameter-interpolated) fits this too, but its
-sampling was measured at about 5x the cost of a table lookup (benchmarks/RESULTS.md).
+sampling was measured at about 5x the cost of a table lookup, and a binary search of each node's
+CDF (``drjit.binary_search``, nine dependent gathers) cost more than the alias table
+(benchmarks/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -32,9 +35,9 @@ __all__ = ["mixture_masses", "mixture_pdf", "sample_table", "sample_cosine", "sa
 
 def mixture_masses(dr: Any, arrays: Backend, tables: DeviceTables, incident: Incident,
                    active: Any) -> list[Any]:
-    """``w_k T_k`` of the four incident nodes."""
-    return [w * arrays.fetch(dr, tables.total, n, active)
-            for n, w in zip(incident.nodes, incident.weights, strict=True)]
+    """``w_k T_k`` of the four incident nodes (one packet: the totals of the incident cell)."""
+    totals = arrays.fetch_packet(dr, tables.totals, incident.nodes[0], 4, active)
+    return [w * t for w, t in zip(incident.weights, totals, strict=True)]
 
 
 def mixture_pdf(dr: Any, defensive: float, density: Any, masses: list[Any] | None, cos_theta: Any) -> Any:
@@ -57,8 +60,9 @@ def sample_table(mi: Any, dr: Any, arrays: Backend, tables: DeviceTables, defens
     """A direction from the table part of the mixture (``sample1 >= defensive``), as
     ``(sin^2 theta, phi)`` with ``phi`` the table azimuth (before the rotation).
 
-    Node by mixture probability (``sample1`` rescaled), cell by the node's CDF (``sample2.x``,
-    rescaled inside the cell), then a bilinear warp inside the cell (``sample2.y``).
+    Node by mixture probability (``sample1`` rescaled), cell by the node's alias table
+    (``sample2.x``: the slot and, rescaled, the position inside the chosen cell), then a
+    bilinear warp inside the cell (``sample2.y``).
     """
     c0 = masses[0]
     c1 = c0 + masses[1]
@@ -69,12 +73,14 @@ def sample_table(mi: Any, dr: Any, arrays: Backend, tables: DeviceTables, defens
     node = dr.select(u < c1, nodes[1], node)
     node = dr.select(u < c0, nodes[0], node)
     offset = node * N_CELLS
-    x = sample2.x
-    index = dr.binary_search(0, N_CELLS - 1, lambda i: arrays.fetch(dr, tables.cdf, offset + i, active) <= x)
-    index = dr.minimum(index, N_CELLS - 1)
-    hi = arrays.fetch(dr, tables.cdf, offset + index, active)
-    lo = dr.select(index > 0, arrays.fetch(dr, tables.cdf, offset + index - 1, active & (index > 0)), 0.0)
-    ux = dr.clip((x - lo) / dr.maximum(hi - lo, 1e-12), 0.0, 1.0)
+    scaled = sample2.x * N_CELLS
+    slot = dr.minimum(mi.UInt32(scaled), N_CELLS - 1)
+    x = dr.clip(scaled - mi.Float(slot), 0.0, 1.0)
+    q, alias = arrays.fetch_packet(dr, tables.alias, offset + slot, 2, active)
+    keep = x < q
+    index = dr.select(keep, slot, mi.UInt32(alias))
+    ux = dr.select(keep, x / dr.maximum(q, 1e-30), (x - q) / dr.maximum(1.0 - q, 1e-30))
+    ux = dr.clip(ux, 0.0, 1.0)
     tcell = index // N_PHI
     pcell = index - N_PHI * tcell
     corners = arrays.fetch_packet(dr, tables.density, offset + index, 4, active)

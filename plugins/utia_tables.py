@@ -13,9 +13,15 @@ that every value is finite, is read back; spectral variants upsample on the host
    monochrome variants, `ColorModel.sampling_shape`), the floor 1e-4 of the mean (so every
    node's distribution is proper), packed as four corners per cell; the cell weights
    ``mean of the corners x dphi du / 2`` with ``u = sin^2 theta_v`` (because
-   ``du dphi = 2 cos(theta) dw``, the density in solid angle is ``g cos(theta_v) / T``), their
-   inclusive CDF per node and the node totals ``T_n`` (the node's albedo estimate). Built from
-   detached values: the sampling density carries no gradient.
+   ``du dphi = 2 cos(theta) dw``, the density in solid angle is ``g cos(theta_v) / T``), the
+   node totals ``T_n`` (the node's albedo estimate), gathered as one 4-float packet per incident
+   cell (the four nodes a lookup mixes), and per node an alias table of its 288 cells (Walker
+   1977; Vose 1991), so that a cell is drawn with one gather instead of a search of the node's
+   CDF. The alias table is built without a sequential loop (`alias_table`): the sweep that
+   pairs light cells (probability below the mean) with heavy ones in index order is expressed
+   through prefix sums of the deficits and surpluses and two binary searches, in the manner
+   of the parallel sweep of Huebschle-Schneider & Sanders (2019, "Parallel weighted random
+   sampling"). Built from detached values in float64: the sampling density carries no gradient.
 3. Lookup packets: for every incident node ``n`` (336) and view cell ``k = 48 t + p`` (6 x 48
    cells between the view rows) the stored channels (`ColorModel.channels`) of the cell's four
    corners ``(t, p), (t, p + 1), (t + 1, p), (t + 1, p + 1)``, channel-major (slot
@@ -46,8 +52,8 @@ from brdfval.errors import BRDFValueError
 
 from .utia_color import ColorModel
 
-__all__ = ["Backend", "backend", "DeviceTables", "build_tables", "N_NODES", "N_CELLS", "N_VALUES",
-           "THETA_STEP", "PHI_STEP", "U_EDGES", "host_scalar"]
+__all__ = ["Backend", "backend", "DeviceTables", "build_tables", "alias_table", "N_NODES", "N_CELLS",
+           "N_VALUES", "THETA_STEP", "PHI_STEP", "U_EDGES", "host_scalar"]
 
 #: Incident (and view) nodes of the continued grid: 7 rows x 48 azimuths.
 N_NODES = N_CONTINUED_ROWS * N_PHI
@@ -67,14 +73,16 @@ _TABLE_NODES = N_THETA * N_PHI
 class Backend:
     """Array types of a variant for building tables and reading them in kernels.
 
-    ``Float``/``UInt32`` are dynamic arrays (``mi.Float`` in JIT variants, ``drjit.scalar``
-    dynamic arrays in scalar ones); ``Vector4`` the static array of JIT packet gathers (None in
-    scalar variants, whose kernels index numpy copies).
+    ``Float``/``Float64``/``UInt32`` are dynamic arrays (``mi.Float`` in JIT variants,
+    ``drjit.scalar`` dynamic arrays in scalar ones); ``Vector2``/``Vector4`` the static arrays of
+    JIT packet gathers (None in scalar variants, whose kernels index numpy copies).
     """
 
     jit: bool
     Float: type
+    Float64: type
     UInt32: type
+    Vector2: Any
     Vector4: Any
 
     def fetch(self, dr: Any, buf: Any, index: Any, active: Any) -> Any:
@@ -84,8 +92,11 @@ class Backend:
         return float(buf[int(index)]) if active else 0.0
 
     def fetch_packet(self, dr: Any, buf: Any, index: Any, size: int, active: Any) -> list[Any]:
-        """The ``size`` (a multiple of 4) floats ``buf[size * index : size * (index + 1)]``."""
+        """The ``size`` (2 or a multiple of 4) floats ``buf[size * index : size * (index + 1)]``."""
         if self.jit:
+            if size == 2:
+                v = dr.gather(self.Vector2, buf, index, active)
+                return [v.x, v.y]
             out = []
             quads = size // 4
             for part in range(quads):
@@ -114,8 +125,8 @@ def backend(mi: Any, dr: Any) -> Backend:
     """The `Backend` of the current variant."""
     if dr.is_jit_v(mi.Float):
         module = importlib.import_module(mi.Float.__module__)
-        return Backend(True, mi.Float, mi.UInt32, module.Array4f)
-    return Backend(False, dr.scalar.ArrayXf, dr.scalar.ArrayXu, None)
+        return Backend(True, mi.Float, module.Float64, mi.UInt32, module.Array2f, module.Array4f)
+    return Backend(False, dr.scalar.ArrayXf, dr.scalar.ArrayXf64, dr.scalar.ArrayXu, None, None)
 
 
 @dataclass
@@ -132,10 +143,13 @@ class DeviceTables:
         4 (luminance), 12 (RGB) or 20 (spectral coefficients and scale, density).
     density
         ``N_NODES * N_CELLS * 4`` sampling density ``g`` at the cell corners.
-    cdf
-        ``N_NODES * N_CELLS`` inclusive cell CDF per incident node (last entry 1).
-    total
-        ``N_NODES`` node totals ``T_n``.
+    alias
+        ``N_NODES * N_CELLS * 2``: per incident node and cell slot ``i`` the alias table's
+        ``(q_i, a_i)`` (`alias_table`; the alias index stored as a float, exact below 2^24).
+    totals
+        ``N_CELLS * 4``: per incident cell ``48 t + p`` (rows 0..5) the totals ``T_n`` of its
+        nodes ``(t, p), (t, p + 1), (t + 1, p), (t + 1, p + 1)``: the incident nodes of a lookup
+        in `brdfval_mitsuba.utia_lookup.Incident` order.
     u_edges
         ``sin^2`` of the row elevations (`U_EDGES`).
     albedo
@@ -149,8 +163,8 @@ class DeviceTables:
     packets: Any
     packet_size: int
     density: Any
-    cdf: Any
-    total: Any
+    alias: Any
+    totals: Any
     u_edges: Any
     albedo: list[Any]
     max_albedo: Any
@@ -239,6 +253,12 @@ def _density_index() -> NDArray:
 
 
 @lru_cache(maxsize=1)
+def _incident_cell_nodes() -> NDArray:
+    """``(N_CELLS * 4)``: the four incident nodes of every incident cell, `DeviceTables.totals` order."""
+    return _corner_nodes().ravel().astype(np.uint32)
+
+
+@lru_cache(maxsize=1)
 def _cell_half_area() -> NDArray:
     """``dphi du / 2`` of every (node, cell), ``N_NODES * N_CELLS``."""
     half = 0.5 * PHI_STEP * (U_EDGES[1:] - U_EDGES[:-1])
@@ -278,7 +298,7 @@ def build_tables(mi: Any, dr: Any, arrays: Backend, model: ColorModel, values: A
     channel_index = [_static(arrays, "u", np.arange(plane, dtype=np.uint32) + c * plane) for c in range(3)]
     rgb = [dr.gather(arrays.Float, grid, idx) for idx in channel_index]
 
-    # 2. sampling density g at the view nodes, corners per cell, cell CDF and node totals (no gradient)
+    # 2. sampling density g at the view nodes, corners per cell, alias tables and node totals (no gradient)
     stored = model.node_channels(rgb, dr)
     if model.explicit_density:
         shape = (dr.detach(rgb[0]) + dr.detach(rgb[1]) + dr.detach(rgb[2])) * (1.0 / 3.0)
@@ -291,10 +311,8 @@ def build_tables(mi: Any, dr: Any, arrays: Backend, model: ColorModel, values: A
     density = dr.gather(arrays.Float, g, _static(arrays, "u", _density_index()))
     weight = dr.block_sum(density, 4) * 0.25 * _static(arrays, "f", _cell_half_area())
     total = dr.block_sum(weight, N_CELLS)
-    cell_node = _static(arrays, "u", np.repeat(np.arange(N_NODES, dtype=np.uint32), N_CELLS))
-    cdf = dr.block_prefix_sum(weight, N_CELLS, exclusive=False) / dr.gather(arrays.Float, total, cell_node)
-    last = _static(arrays, "u", np.arange(1, N_NODES + 1, dtype=np.uint32) * N_CELLS - 1)
-    dr.scatter(cdf, arrays.Float(np.ones(N_NODES, dtype=np.float32)), last)
+    alias = alias_table(dr, arrays, weight)
+    totals = dr.gather(arrays.Float, total, _static(arrays, "u", _incident_cell_nodes()))
 
     # 3. lookup packets: the stored channels (and, where needed, the density) of the cell corners
     flat = arrays.concat(dr, stored)
@@ -317,13 +335,78 @@ def build_tables(mi: Any, dr: Any, arrays: Backend, model: ColorModel, values: A
     tables = DeviceTables(
         packets=kernel(packets), packet_size=_packet_size(model),
         floor=floor if arrays.jit else host_scalar(floor), density=kernel(density),
-        cdf=kernel(cdf), total=kernel(total), u_edges=kernel(u_edges), albedo=[kernel(a) for a in albedo],
+        alias=kernel(alias), totals=kernel(totals), u_edges=kernel(u_edges),
+        albedo=[kernel(a) for a in albedo],
         max_albedo=max_albedo,
     )
     if arrays.jit:
-        dr.eval(tables.packets, tables.density, tables.cdf, tables.total, tables.u_edges, *tables.albedo,
+        dr.eval(tables.packets, tables.density, tables.alias, tables.totals, tables.u_edges, *tables.albedo,
                 tables.max_albedo, tables.floor)
     return tables
+
+
+def alias_table(dr: Any, arrays: Backend, weight: Any) -> Any:
+    """Alias tables (Walker 1977) of consecutive blocks of `N_CELLS` weights, interleaved ``(q, a)``.
+
+    Drawing slot ``i`` uniformly and keeping it with probability ``q_i``, else taking ``a_i``,
+    draws cell ``c`` of a block with probability ``weight_c / sum(weight)`` (sum per block).
+    The pairs are those of the sweep that walks the light slots (``p = N_CELLS weight / total
+    < 1``) and the heavy ones in index order, filling each light slot from the current heavy
+    one and letting a heavy slot whose remainder falls below 1 take the rest from the next
+    heavy slot. With ``D_a`` the deficits ``1 - p`` of the light slots before light slot ``a``
+    and ``S_j`` the surpluses ``p - 1`` of the heavy slots up to heavy slot ``j``, light slot
+    ``a`` is filled by the first heavy slot with ``S_j >= D_a``, and heavy slot ``j`` keeps
+    ``q_j = 1 + S_j - D'`` (``D'`` the deficits of the light slots it and its predecessors
+    filled) and takes the rest from heavy slot ``j + 1``: two binary searches over prefix sums,
+    no sequential loop (Huebschle-Schneider & Sanders 2019, Section 4). In float64; the result
+    is float32.
+    """
+    n = N_CELLS
+    count = dr.width(weight)
+    f64 = arrays.Float64
+    index = dr.arange(arrays.UInt32, count)
+    block = index // n
+    base = block * n
+    slot = index - base
+    exact = f64(weight)
+    p = exact * n / dr.gather(f64, dr.block_sum(exact, n), block)
+    light = p < 1.0
+    heavy = ~light
+    deficit = dr.select(light, 1.0 - p, 0.0)
+    before = dr.block_prefix_sum(deficit, n, exclusive=True)  # D_a of a light slot
+    surplus = dr.block_prefix_sum(dr.select(light, 0.0, p - 1.0), n, exclusive=False)  # S_j of a heavy slot
+    one, zero = arrays.UInt32(1), arrays.UInt32(0)
+    light_rank = dr.block_prefix_sum(dr.select(light, one, zero), n, exclusive=True)
+    heavy_rank = slot - light_rank
+    n_heavy = dr.gather(arrays.UInt32, dr.block_sum(dr.select(heavy, one, zero), n), block)
+
+    # the heavy slots' S_j and indices, and the light slots' D_a and D_a + deficit, each compacted in order
+    inf = float("inf")
+    heavy_surplus = dr.full(f64, inf, count)
+    heavy_slot = dr.zeros(arrays.UInt32, count)
+    light_before = dr.full(f64, inf, count)
+    light_after = dr.zeros(f64, count)
+    dr.scatter(heavy_surplus, surplus, base + heavy_rank, heavy)
+    dr.scatter(heavy_slot, slot, base + heavy_rank, heavy)
+    dr.scatter(light_before, before, base + light_rank, light)
+    dr.scatter(light_after, before + deficit, base + light_rank, light)
+
+    # light slot: the first heavy slot with S_j >= D_a (the last one where rounding leaves none)
+    first = dr.binary_search(0, n - 1, lambda k: dr.gather(f64, heavy_surplus, base + k) < before)
+    filler = dr.gather(arrays.UInt32, heavy_slot, base + dr.minimum(first, n_heavy - 1))
+    # heavy slot: the light slots filled so far are those with D_a <= S_j
+    filled = dr.binary_search(0, n - 1, lambda k: dr.gather(f64, light_before, base + k) <= surplus)
+    spent = dr.select(filled > 0, dr.gather(f64, light_after, base + filled - 1, filled > 0), 0.0)
+    last = heavy_rank + 1 >= n_heavy
+    keep = dr.select(last, 1.0, dr.clip(1.0 + surplus - spent, 0.0, 1.0))
+    successor = dr.gather(arrays.UInt32, heavy_slot, base + heavy_rank + 1, ~last)
+
+    q = dr.select(light, p, keep)
+    target = dr.select(light, filler, dr.select(last, slot, successor))
+    pairs = dr.zeros(arrays.Float, 2 * count)
+    dr.scatter(pairs, arrays.Float(q), 2 * index)
+    dr.scatter(pairs, arrays.Float(target), 2 * index + 1)
+    return pairs
 
 
 def host_scalar(value: Any) -> float:

@@ -182,7 +182,7 @@ def test_traverse_updates_rendering(mi, aniso_table):
                    "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 4], target=[0, 0, 0],
                                                               up=[0, 1, 0]),
                    "film": {"type": "hdrfilm", "width": 24, "height": 24},
-                   "sampler": {"type": "independent", "sample_count": 4}},
+                   "sampler": {"type": "independent", "sample_count": 64}},
         "sphere": {"type": "sphere", "bsdf": bm.utia_dict(aniso_table)},
         "light": {"type": "directional", "direction": [0.3, -0.4, -1.0], "irradiance": 3.0},
     })
@@ -269,7 +269,13 @@ def test_several_bsdfs_in_one_scene(mi, aniso_table, iso_table):
 
 
 def test_gradients_of_scale_and_values(mi, aniso_table):
-    """``scale`` and ``values`` are differentiable (prb): AD matches a finite difference."""
+    """``scale`` and ``values`` are differentiable (prb): AD matches a finite difference.
+
+    prb's gradient is its own Monte Carlo estimate, not the derivative of the primal render's
+    samples: over seeds 1-5 it differed from the finite difference by up to 1.7 % (both
+    sampling schemes the plugin has had) at 4 spp and 0.6 % at 64 spp, hence 64 spp for a 2 %
+    tolerance.
+    """
     import brdfval_mitsuba as bm
     import drjit as dr
 
@@ -279,7 +285,7 @@ def test_gradients_of_scale_and_values(mi, aniso_table):
                    "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 4], target=[0, 0, 0],
                                                               up=[0, 1, 0]),
                    "film": {"type": "hdrfilm", "width": 16, "height": 16},
-                   "sampler": {"type": "independent", "sample_count": 4}},
+                   "sampler": {"type": "independent", "sample_count": 64}},
         "sphere": {"type": "sphere", "bsdf": bm.utia_dict(aniso_table)},
         "env": {"type": "constant"},
     })
