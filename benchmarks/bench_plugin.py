@@ -15,8 +15,14 @@
    rebuilt with drjit operations), against a render of the scene.
 4. ``scalar_rgb`` (``--scalar``): the same comparison in Mitsuba's scalar variant on a small image;
    the plugin's kernels then run in Python per sample.
+5. Where the time goes (``--floor``): the sphere scene with the built-in ``diffuse`` (ray tracing,
+   emitters and film alone), ``roughconductor``, the plugin with ``sampling="cosine"`` (its two
+   table lookups per path vertex without the table-driven sampling) and the plugin as shipped,
+   rounds interleaved; then the memory reads of one lookup alone (12 packet gathers of 4 floats,
+   16 grid nodes x RGB, from a table of the plugin's size) against the built-in's whole
+   ``eval_pdf`` on the same number of lanes.
 
-Example: ``.venv/bin/python benchmarks/bench_plugin.py --res 128 --spp 64 --repeats 7``
+Example: ``.venv/bin/python benchmarks/bench_plugin.py --res 128 --spp 64 --repeats 7 --floor``
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ from tqdm import tqdm
 
 from brdfval.mitsuba_env import import_mitsuba
 
-__all__ = ["main", "render_seconds"]
+__all__ = ["main", "render_seconds", "bench_floor"]
 
 CONDUCTOR = {"type": "roughconductor", "distribution": "ggx", "alpha": 0.3, "material": "Au"}
 ANISOTROPIC = {"type": "roughconductor", "distribution": "ggx", "alpha_u": 0.3, "alpha_v": 0.6,
@@ -57,7 +63,8 @@ def render_seconds(mi, scene, spp: int, seed: int) -> tuple[float, float, np.nda
 
 
 def _compare(mi, scenes: dict, spp: int, repeats: int, desc: str) -> dict[str, tuple[float, float]]:
-    """Median (kernel, wall) seconds per scene over interleaved rounds (first render compiles)."""
+    """Median (kernel, wall) seconds per scene over interleaved rounds (first render compiles);
+    the fastest round's kernel time is printed beside them (the machine's other work only adds)."""
     for scene in scenes.values():
         render_seconds(mi, scene, spp, seed=0)
     times: dict[str, list[tuple[float, float]]] = {name: [] for name in scenes}
@@ -65,6 +72,8 @@ def _compare(mi, scenes: dict, spp: int, repeats: int, desc: str) -> dict[str, t
         for name, scene in scenes.items():
             kernel, wall, _ = render_seconds(mi, scene, spp, seed=r + 1)
             times[name].append((kernel, wall))
+    for name, ts in times.items():
+        print(f"    {name:34s} fastest round {min(t[0] for t in ts) * 1e3:8.1f} ms")
     return {name: (statistics.median(t[0] for t in ts), statistics.median(t[1] for t in ts))
             for name, ts in times.items()}
 
@@ -222,6 +231,81 @@ def bench_scalar(res: int, spp: int) -> float:
     return ratio
 
 
+def _kernel_ms(fn) -> float:
+    """Fastest of 7 of the kernel time of ``fn()`` (after one compiling call)."""
+    import drjit as dr
+
+    best = float("inf")
+    for attempt in range(8):
+        dr.sync_thread()
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory):
+            dr.eval(fn())
+            dr.sync_thread()
+            history = dr.kernel_history([dr.KernelType.JIT])
+        if attempt:
+            best = min(best, sum(float(k.get("execution_time", 0.0)) for k in history))
+    return best
+
+
+def bench_floor(mi, res: int, spp: int, repeats: int, lanes: int = 1 << 20) -> dict[str, float]:
+    """Render time of the scene's parts, and one lookup's memory reads against the built-in's eval."""
+    import brdfval_mitsuba as bm
+    import drjit as dr
+    from brdfval_mitsuba.utia_tables import N_CELLS, N_NODES
+
+    from brdfval.rendering.scenes import load_scene
+    from brdfval.rendering.tabulate import tabulate_bsdf
+
+    table = tabulate_bsdf(mi.load_dict(CONDUCTOR), name="m950_roughconductor01", progress=False)
+
+    def scene(bsdf):
+        return load_scene("sphere", bsdf, width=res, height=res, spp=spp)
+
+    print(f"\n[5] where the time goes: sphere scene {res}x{res}, {spp} spp, {mi.variant()}")
+    scenes = {"built-in diffuse": scene({"type": "diffuse"}),
+              "built-in roughconductor": scene(CONDUCTOR),
+              "utia, sampling=cosine": scene(bm.utia_dict(table, by_key=True, sampling="cosine")),
+              "utia (table sampling)": scene(bm.utia_dict(table, by_key=True))}
+    medians = _compare(mi, scenes, spp, repeats, "render time (parts)")
+    reference = medians["built-in roughconductor"][0]
+    ratios = {}
+    for name, (kernel, _) in medians.items():
+        ratios[name] = kernel / reference
+        print(f"    {name:34s} kernels {kernel * 1e3:8.1f} ms   {ratios[name]:.2f}x roughconductor")
+
+    rng = np.random.default_rng(0)
+    quads = N_NODES * N_CELLS * 3  # the RGB packets' 4-float quads
+    packets = mi.Float(rng.random(4 * quads, dtype=np.float32))
+    vector4 = type(dr.zeros(mi.Vector4f))
+    coherent = dr.arange(mi.UInt32, lanes) // 64
+    scattered = mi.UInt32(rng.integers(0, quads // 12, lanes, dtype=np.uint32))
+
+    def lookup_reads(first):
+        total = mi.Float(0.0)
+        for k in range(12):  # 4 incident nodes x 3 channel quads (4 view corners each)
+            q = dr.gather(vector4, packets, (first * 12 + k * 7) % quads)
+            total += q.x + q.y + q.z + q.w
+        return total
+
+    wi = mi.warp.square_to_cosine_hemisphere(mi.Point2f(rng.random(lanes, dtype=np.float32),
+                                                        rng.random(lanes, dtype=np.float32)))
+    wo = mi.warp.square_to_cosine_hemisphere(mi.Point2f(rng.random(lanes, dtype=np.float32),
+                                                        rng.random(lanes, dtype=np.float32)))
+    si = dr.zeros(mi.SurfaceInteraction3f, lanes)
+    si.wi = wi
+    dr.eval(si, wo, coherent, scattered, packets)
+    builtin = mi.load_dict(CONDUCTOR)
+    ctx = mi.BSDFContext()
+    eval_pdf = _kernel_ms(lambda: builtin.eval_pdf(ctx, si, wo))
+    reads = {"coherent": _kernel_ms(lambda: lookup_reads(coherent)),
+             "scattered": _kernel_ms(lambda: lookup_reads(scattered))}
+    print(f"    one lookup's reads (48 floats per lane, {lanes} lanes): coherent {reads['coherent']:.2f} ms, "
+          f"scattered {reads['scattered']:.2f} ms; built-in roughconductor eval_pdf {eval_pdf:.2f} ms "
+          f"(ratio {reads['coherent'] / eval_pdf:.2f} / {reads['scattered'] / eval_pdf:.2f})")
+    ratios["reads/eval_pdf"] = reads["coherent"] / eval_pdf
+    return ratios
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -232,6 +316,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="independent renders for the variance (default 8)")
     parser.add_argument("--scalar", action="store_true", help="also time scalar_rgb on a 64x64, 4 spp image")
     parser.add_argument("--skip-variance", action="store_true", help="only the timings")
+    parser.add_argument("--floor", action="store_true",
+                        help="also time the scene's parts and one lookup's memory reads (section 5)")
     args = parser.parse_args(argv)
     mi = import_mitsuba()
     import warnings
@@ -243,6 +329,8 @@ def main(argv: list[str] | None = None) -> None:
     if not args.skip_variance:
         bench_variance(mi, args.res, max(args.spp // 4, 4), args.seeds)
     bench_update(mi, args.res, args.spp, args.repeats)
+    if args.floor:
+        bench_floor(mi, args.res, args.spp, args.repeats)
     if args.scalar:
         bench_scalar(64, 4)
 
