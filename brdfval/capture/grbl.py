@@ -27,7 +27,9 @@ source:
   first; the position is ``MPos`` or ``WPos`` by ``$10`` bit 0 (``settings.md``); the other fields
   may or may not appear and in any order. ``WPos = MPos - WCO``; ``WCO`` comes now and then, and
   ``$#`` gives it at any time (``G54`` + ``G92`` + the tool length offset on Z).
-* Settings read with ``$$`` at connection (``settings.md``): ``$13=1`` (inches) and ``$32=1`` (laser
+* Settings read with ``$$`` at connection (``settings.md``), twice at least: the replies carry no
+  checksum, so only two identical printouts whose every ``$`` line parses are taken (a corrupted
+  digit would otherwise pass for a wrong travel or steps per unit). ``$13=1`` (inches) and ``$32=1`` (laser
   mode: ``G0`` never switches the spindle/laser output on, ``laser_mode.md``, so a light on ``M3 S``
   stays dark) are refused, as is ``$22=0`` (no homing: no absolute positions); ``$10x`` must match
   the rig's steps per degree; with ``configure=True`` ``$11x``/``$12x`` are set from the rig's top
@@ -352,13 +354,36 @@ class GrblConnection(SerialLine):
         raise ReplyTimeout(f"GRBL: {problem} to '?' within {self.timeout} s ({1 + self.retries} attempts)")
 
     def read_settings(self) -> dict[int, float]:
-        """``$$``: every ``$n=value`` setting."""
-        out = {}
-        for msg in self.send("$$"):
-            m = re.fullmatch(r"\$(\d+)=([-+]?[\d.]+)", msg)
-            if m:
-                out[int(m.group(1))] = float(m.group(2))
-        return out
+        """``$$``: every ``$n=value`` setting, from two printouts that agree.
+
+        GRBL's replies carry no checksum, so a corrupted digit reads as a plausible wrong
+        setting (a travel, a steps-per-unit) and a corrupted line as a missing one. A printout
+        counts only when every ``$`` line in it parses and the next printout is identical; at
+        most ``2 + retries`` printouts are read. Raises `ReplyTimeout` naming the last problem.
+        """
+        previous: dict[int, float] | None = None
+        problem = ""
+        reads = 2 + self.retries
+        for attempt in range(reads):
+            current: dict[int, float] | None = {}
+            for msg in self.send("$$"):
+                m = re.fullmatch(r"\$(\d+)=([-+]?(?:\d+\.?\d*|\.\d+))", msg)
+                if m and int(m.group(1)) not in current:
+                    current[int(m.group(1))] = float(m.group(2))
+                elif msg.startswith("$"):
+                    problem = f"an unreadable setting line {msg!r}"
+                    current = None
+                    break
+            if current is not None and previous is not None:
+                if current == previous:
+                    return current
+                keys = current.keys() | previous.keys()
+                changed = sorted(k for k in keys if current.get(k) != previous.get(k))
+                problem = "two printouts that differ in " + ", ".join(f"${k}" for k in changed[:5])
+            previous = current
+            if attempt > 0 and attempt + 1 < reads:
+                self.retry_count += 1
+        raise ReplyTimeout(f"GRBL: no two agreeing '$$' printouts in {reads} reads: {problem}")
 
     def read_parameters(self) -> dict[str, tuple[float, ...]]:
         """``$#``: the coordinate systems, ``G92`` and ``TLO`` (``[G54:x,y,z]`` lines)."""
@@ -427,7 +452,12 @@ class GrblMotion(MotionController):
             pulloff = s.get(27, 0.0)
             for k, a in enumerate(rig.axes):
                 i = self._index[k]
-                travel = s.get(130 + i, 0.0) - pulloff
+                if 130 + i not in s:
+                    raise UnsupportedController(
+                        f"GRBL reports soft limits ($20=1) but no ${130 + i} (the maximum travel of axis "
+                        f"{a.letter}, {a.name!r}) in its '$$' printout: the rig's range cannot be checked"
+                    )
+                travel = s[130 + i] - pulloff
                 lo, hi = (
                     (a.home, a.home + travel) if int(s.get(23, 0)) >> i & 1 else (a.home - travel, a.home)
                 )
@@ -436,7 +466,7 @@ class GrblMotion(MotionController):
                         f"axis {a.name!r} ({a.letter}): the rig's range [{a.min_deg}, {a.max_deg}] deg is "
                         f"outside the machine travel [{lo:g}, {hi:g}] deg the soft limits allow from the "
                         "home "
-                        f"angle {a.home:g} (${130 + i}={s.get(130 + i, 0.0):g}, $27={pulloff:g}, "
+                        f"angle {a.home:g} (${130 + i}={s[130 + i]:g}, $27={pulloff:g}, "
                         f"$23={int(s.get(23, 0))})"
                     )
         if configure:

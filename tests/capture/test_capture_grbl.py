@@ -81,8 +81,11 @@ PARAMS = (
 
 
 def connect_script(axes: int = 4, alarm: bool = True, **override: float) -> list:
-    """$$ and the first status report; the connection opens on the auto-reset's welcome message."""
-    return [(b"$$\n", settings(axes, **override)), (b"?", status("Alarm" if alarm else "Idle", [0.0] * axes))]
+    """$$ twice (two agreeing printouts) and the first status report; the connection opens on the
+    auto-reset's welcome message."""
+    printout = settings(axes, **override)
+    first = status("Alarm" if alarm else "Idle", [0.0] * axes)
+    return [(b"$$\n", printout), (b"$$\n", printout), (b"?", first)]
 
 
 def home_script(startup: bytes = b"") -> list:
@@ -112,6 +115,53 @@ def test_status_reports_follow_the_documented_format():
     assert (st.state, st.substate, st.kind, st.pins) == ("Hold", 1, "WPos", "XZ")
     assert GrblStatus.parse("<Idle|MPos:1.0,2.#,3,4>") is None
     assert GrblStatus.parse("<Idle|FS:0,0|MPos:1,2,3>") is None  # the position is always the second field
+
+
+def _corrupt(printout: bytes, old: bytes, new: bytes) -> bytes:
+    assert printout.count(old) == 1
+    return printout.replace(old, new)
+
+
+def test_settings_are_taken_from_two_agreeing_printouts():
+    """A printout with an unreadable line, then one whose $130 lost a digit to noise: neither
+    counts until two identical, fully readable printouts came (the third and fourth)."""
+    good = settings()
+    travel = f"$130={RIG.axes[0].max_deg - RIG.axes[0].min_deg + 1.0:.3f}".encode()
+    exchanges = [
+        (b"$$\n", _corrupt(good, b"$22=1", b"$2#=1")),
+        (b"$$\n", _corrupt(good, travel, b"$130=61.000")),
+        (b"$$\n", good),
+        (b"$$\n", good),
+        (b"?", status("Alarm", [0.0] * 4)),
+    ]
+    with expected_protocol(exchanges, on_open=BANNER + UNLOCK) as port:
+        m = grbl(port)
+    assert m.settings[130] == RIG.axes[0].max_deg - RIG.axes[0].min_deg + 1.0 and m.settings[22] == 1
+    assert m.conn.retry_count == 2
+
+
+def test_settings_that_never_agree_stop_with_the_difference_named():
+    good = settings()
+    travel = f"$130={RIG.axes[0].max_deg - RIG.axes[0].min_deg + 1.0:.3f}".encode()
+    exchanges = [(b"$$\n", _corrupt(good, travel, f"$130={v}.000".encode())) for v in (361, 61, 161, 261)]
+    with (
+        expected_protocol(exchanges, on_open=BANNER + UNLOCK) as port,
+        pytest.raises(ReplyTimeout, match=r"no two agreeing '\$\$' printouts in 4 reads: two printouts that "
+                                          r"differ in \$130"),
+    ):
+        grbl(port)
+
+
+def test_soft_limits_without_a_travel_setting_are_refused_naming_it():
+    good = settings()
+    travel = f"$131={RIG.axes[1].max_deg - RIG.axes[1].min_deg + 1.0:.3f}\r\n".encode()
+    printout = _corrupt(good, travel, b"")
+    exchanges = [(b"$$\n", printout), (b"$$\n", printout), (b"?", status("Alarm", [0.0] * 4))]
+    with (
+        expected_protocol(exchanges, on_open=BANNER + UNLOCK) as port,
+        pytest.raises(UnsupportedController, match=r"soft limits \(\$20=1\) but no \$131 .*axis Y"),
+    ):
+        grbl(port)
 
 
 def test_stock_three_axis_grbl_is_refused_naming_the_forks():
@@ -250,6 +300,7 @@ def test_feed_hold_is_reported_not_waited_on_and_stop_holds_then_resets():
 def test_work_positions_and_fields_in_any_order():
     """$10=0 reports WPos; the driver takes it as it is."""
     exchanges = [
+        (b"$$\n", settings(**{"$10": 0})),
         (b"$$\n", settings(**{"$10": 0})),
         (b"?", status("Alarm", [0] * 4, kind="WPos")),
     ] + home_script()[:-1]
