@@ -32,6 +32,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         db=db, out=args.out, methods=args.methods, counts=args.counts, materials=args.materials,
         passes=args.passes, parameters={m: p for m, p in parameters.items() if p},
         workers=args.workers, scheduler=args.scheduler, schedule=args.schedule, granularity=args.granularity,
+        cache=args.cache,
     )
     stats = run_evaluate(config, progress=not args.quiet)
     summary = json.loads((Path(args.out) / "summary.json").read_text(encoding="utf-8"))
@@ -67,6 +68,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--counts", nargs="+", type=positive_int, default=list(PAPER_COUNTS), help="sample counts")
     p.add_argument("--materials", nargs="+", default=None, help="query materials (default: all)")
     p.add_argument("--out", required=True, help="results folder")
+    p.add_argument("--cache", default=None, metavar="DIR",
+                   help="folder of the task records and shared patterns (default: OUT/cache); runs on "
+                        "other databases may share it: a material's adaptive patterns, and the tasks of "
+                        "methods that learn nothing from the database, are keyed by its own table")
     p.add_argument("--passes", type=nonnegative_int, default=None,
                    help="Algorithm 1 refinement passes of the adaptive patterns: adaptive's, proposed1's "
                         "and the oracle's templates (default: their own)")

@@ -81,6 +81,7 @@ class MainJobPlan:
     results_dir: Path
     report_dir: Path
     db_dir: Path
+    cache_dir: Path | None = None  # None: results_dir/cache (`EvaluateConfig.cache`)
 
 
 def choose_queries(specs: Sequence, kinds: Sequence[tuple] = _QUERY_KINDS) -> list[str]:
@@ -233,7 +234,8 @@ def run_main_job(
         build_database(plan.db_dir, seed=seed, workers=workers, progress=progress,
                        names=list(plan.database) if plan.database is not None else None)
     config = EvaluateConfig(db=str(plan.db_dir), out=str(plan.results_dir), methods=tuple(METHODS),
-                            counts=plan.counts, materials=list(plan.queries), workers=workers)
+                            counts=plan.counts, materials=list(plan.queries), workers=workers,
+                            cache=None if plan.cache_dir is None else str(plan.cache_dir))
     run_evaluate(config, progress=progress)
     db = load_database(plan.db_dir, build=False)
     detail = list(plan.queries) if plan.database is not None or foreign else None
@@ -253,6 +255,10 @@ def add_main_arguments(p: argparse.ArgumentParser) -> None:
                    help="database folder: the built-in one (built when missing; default: $BRDFVAL_DB or the "
                         "user cache) or an imported one (`brdfval db import`), used as it is")
     p.add_argument("--root", default=".", help="project folder: results go to runs/, the report to reports/")
+    p.add_argument("--cache", default=None, metavar="DIR",
+                   help="cache folder of the experiment (default: its results folder's cache/); give the "
+                        "one of a `brdfval evaluate --cache DIR` or `brdfval main --full --cache DIR` run "
+                        "to reuse its adaptive patterns of the same materials")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="database seed")
     p.add_argument("--workers", type=positive_int, default=2, help="worker processes")
     p.add_argument("--spp", type=positive_int, default=64,
@@ -273,6 +279,8 @@ def run_main(args: argparse.Namespace) -> int:
     plan = plan_main_job(args.root, full=args.full, seed=args.seed, db=folder if foreign else None)
     if args.full and not foreign:
         plan = dataclasses.replace(plan, db_dir=folder)
+    if args.cache is not None:
+        plan = dataclasses.replace(plan, cache_dir=Path(args.cache))
     print(f"\n{'full' if args.full else 'subset'} experiment: {len(plan.queries)} query materials, "
           f"counts {list(plan.counts)}, training database "
           f"{'all' if plan.database is None else len(plan.database)} materials")

@@ -16,7 +16,8 @@ query out, and which shared patterns it reads. Output folder::
     figures/               Figure 6 (fig6_<count>.png/.svg) and Figure 7 (fig7.png/.svg)
     cache/                 task records (cache/tasks/) and their patterns (cache/patterns/),
                            shared patterns (cache/adaptive/, cache/uniform/, cache/global/:
-                           `brdfval.sampling.artefacts`)
+                           `brdfval.sampling.artefacts`); elsewhere with ``cache`` (``--cache``),
+                           a folder that runs on several databases may share
 
 One writer, and only this run's outputs: `run_evaluate` holds the folder's lock
 (`brdfval.data.formats._lock`) for the run, so a second ``evaluate --out`` of the folder is refused
@@ -28,12 +29,21 @@ nothing else is. A folder that is neither new, empty, marked nor one of an earli
 evaluate's entries, its ``summary.json`` one evaluate wrote) is refused.
 
 Cached and resumable, by content: each task is keyed by a SHA-256 of its inputs (method, count,
-material, the method's parameters, the database identity, the identity of the method's code and
-of the metric, `brdfval.sampling.artefacts.code_identity`, and the keys of the shared patterns it
-reads, which carry their own parameters and code). A task whose record exists, and whose pattern
-file is the one it recorded (its SHA-256), is not run again, so a rerun after an interruption
-redoes nothing finished, and a changed parameter or a change in a method's code re-runs only the
-tasks that depend on it.
+material, the method's parameters, what it learns from, the identity of the method's code and of
+the metric, `brdfval.sampling.artefacts.code_identity`, and the keys of the shared patterns it
+reads, which carry their own parameters, code and sources). What it learns from: for a method
+that reads the database (`SamplingMethod.learns`: the template methods, lin.comb., linbasis,
+global, tuned uniform, the oracle; with the query left out or not) the database's identity
+(`brdfval.sampling.artefacts.database_digest`: every member's name, properties and checksum, the
+query's included, since the code reads the whole database and leaves the query out itself); for
+one that does not (adaptive, slices, untuned uniform) only the query's own table
+(`brdfval.sampling.artefacts.table_digest`) and category. The adaptive patterns of Algorithm 1 are
+keyed by their material's table alone. So a run on a database whose materials are a subset of
+another's, sharing its cache folder (``cache``), reuses that run's adaptive patterns and its
+tasks of the methods that learn nothing from the database, and a changed table re-runs only what
+reads it. A task whose record exists, and whose pattern file is the one it recorded (its SHA-256),
+is not run again, so a rerun after an interruption redoes nothing finished, and a changed
+parameter or a change in a method's code re-runs only the tasks that depend on it.
 
 Execution (`SCHEDULES`, `GRANULARITIES`): a dependency graph. The shared computations (the
 adaptive patterns of the database materials, needed by *adaptive*, *proposed1* and the *oracle*;
@@ -158,6 +168,10 @@ class EvaluateConfig:
         How tasks are grouped into what one worker runs at a time (`GRANULARITIES`): ``auto``
         (default) one unit per method and material over its counts, cut where many workers
         would otherwise wait for a long unit.
+    cache
+        Folder of the task records and shared patterns (``None``: ``OUT/cache``). Runs on
+        different databases may share one: what depends on one material only is keyed by its
+        table, what depends on the database by the database (module docstring).
     """
 
     db: str
@@ -171,6 +185,7 @@ class EvaluateConfig:
     scheduler: str | None = None
     schedule: str = "graph"
     granularity: str = "auto"
+    cache: str | None = None
 
     def method_parameters(self, method: str) -> Any:
         """The parameters of ``method`` in this run (an instance of its parameters dataclass)."""
@@ -182,6 +197,9 @@ class EvaluateConfig:
 class RunStats:
     """What a run did: tasks executed now, found in the cache, failed; seconds of wall time.
 
+    ``shared_executed`` counts the shared computations run now (one per producer, parameters and
+    material, over its counts where the producer batches them: one Algorithm 1 run per material),
+    ``shared_cached`` those whose patterns were all stored already.
     ``shared_seconds`` is the wall time until the last shared pattern was stored (0 when none was
     computed) and ``task_seconds`` the rest of the run: with the ``graph`` schedule per-material
     tasks run during the first part too. ``shared_work_seconds`` and ``task_work_seconds`` are
@@ -194,6 +212,8 @@ class RunStats:
     executed: int = 0
     cached: int = 0
     failed: int = 0
+    shared_executed: int = 0
+    shared_cached: int = 0
     skipped: int = 0
     wall_seconds: float = 0.0
     shared_seconds: float = 0.0
@@ -578,11 +598,12 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
     missing = [m for m in materials if m not in db]
     if missing:
         raise BRDFValueError(f"material(s) {', '.join(missing[:5])} are not in the database at {db_path}")
-    cache = out / "cache"
+    cache = Path(config.cache).expanduser() if config.cache is not None else out / "cache"
     store = ArtefactStore(cache, digest)
     resources = Resources(database=db, store=store)
     parameters = {m: config.method_parameters(m) for m in methods}
     code = {m: code_identity(METHODS[m].modules + SCORE_MODULES) for m in methods}
+    learns = {m: METHODS[m].learns(parameters[m]) for m in methods}
     base = {"db": db_path, "store": str(cache), "digest": digest}
     # shared computations: one per artefact, or per (producer, parameters, material) over all
     # counts where the producer batches them (the uniform tuning)
@@ -610,8 +631,12 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
                     job["paths"].append(str(store.path(a)))
                     job_of[a] = label
                 key_src = {"method": name, "count": c, "material": m, "parameters": params_dict,
-                           "database": digest, "code": code[name],
-                           "artefacts": sorted({store.key(a) for a in artefacts})}
+                           "code": code[name], "artefacts": sorted({store.key(a) for a in artefacts})}
+                if learns[name]:
+                    key_src["database"] = digest  # the whole database, the query's entry included
+                else:  # the query alone: its table and the category its record reports
+                    key_src["query"] = {"table": store.material_digest(m),
+                                        "category": str(db.metadata[m].get("category", "?"))}
                 key = _sha(key_src)
                 tasks.append({**base, "key": key, "method": name, "count": c, "material": m,
                               "category": str(db.metadata[m].get("category", "?")),
@@ -815,6 +840,7 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
     shared, tasks, info = _plan(config, out)
     stats = RunStats()
     todo_shared = [s for s in shared if not all(Path(p).is_file() for p in s["paths"])]
+    stats.shared_cached = len(shared) - len(todo_shared)
     todo = []
     for t in tasks:  # a task's key holds the keys of the shared patterns it reads: checked before they exist
         rec = _read_record(t["record_path"])
@@ -850,6 +876,7 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
                 if result["status"] != "ok":
                     shared_failed[result["key"]] = result["error"]
                 stats.shared_work_seconds += float(result["seconds"])
+                stats.shared_executed += 1
                 shared_left -= 1
                 if not shared_left:
                     stats.shared_seconds = time.perf_counter() - t_start
@@ -991,6 +1018,7 @@ def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info:
         "shared_failures": shared_failed,
         "parameters": info["parameters"],
         "run": {"executed": stats.executed, "cached": stats.cached, "failed": stats.failed,
+                "shared_executed": stats.shared_executed, "shared_cached": stats.shared_cached,
                 "wall_seconds": round(stats.wall_seconds, 3),
                 "shared_seconds": round(stats.shared_seconds, 3),
                 "task_seconds": round(stats.task_seconds, 3),

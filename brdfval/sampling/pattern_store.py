@@ -3,8 +3,9 @@
 *proposed1* measures with "precomputed sampling patterns obtained for each BRDF from the database
 using the method proposed in Section 6" (Algorithm 1). `AdaptivePatternStore` is the view of an
 `brdfval.sampling.artefacts.ArtefactStore` that holds them: one pattern per material and count,
-keyed by Algorithm 1's parameters, the database's identity and the code of
-`brdfval.sampling.adaptive` (``ROOT/adaptive/<key16>/<count>/<material>.json``).
+keyed by Algorithm 1's parameters, the material's name and table
+(`brdfval.sampling.artefacts.table_digest`) and the code of `brdfval.sampling.adaptive`
+(``ROOT/adaptive/<key16>/<count>/<material>.<sha16>.json``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from numpy.typing import NDArray
 
 from brdfval.data.formats.pattern import SamplingPattern
 from brdfval.data.table import BRDFTable
+from brdfval.errors import BRDFValueError
 from brdfval.sampling.adaptive import ADAPTIVE_PATTERN, AdaptiveParameters
 from brdfval.sampling.artefacts import ArtefactStore, database_digest, default_store_root
 from brdfval.sampling.method import Artefact
@@ -37,14 +39,31 @@ class AdaptivePatternStore:
         Refinement passes of Algorithm 1 (``None``: its default).
     database
         Identity of the database (`database_digest`); ``None`` when the tables are not a
-        database's.
+        database's. The patterns, each of one material, are keyed by its table, not by it.
+
+    Notes
+    -----
+    `path`, `has` and `load` take a material's name: its table must have been given before
+    (`get`, `compute`, or a `source` of its database), since the table is what keys its pattern.
     """
 
     def __init__(self, root: str | os.PathLike[str], passes: int | None = None,
                  database: str | None = None) -> None:
         self.parameters = AdaptiveParameters() if passes is None else AdaptiveParameters(passes=int(passes))
         self.passes = self.parameters.passes
-        self.store = ArtefactStore(root, database)
+        self._tables: dict[str, BRDFTable] = {}
+        self.store = ArtefactStore(root, database, tables=self._table)
+
+    def _table(self, name: str) -> BRDFTable:
+        if name not in self._tables:
+            raise BRDFValueError(f"the adaptive pattern of {name!r} is keyed by its table, which was not "
+                                 f"given: call get(table, count) or compute(table, count) first")
+        return self._tables[name]
+
+    def _given(self, table: BRDFTable) -> None:
+        if self._tables.get(table.name) is not table:  # another table of that name: key it anew
+            self._tables[table.name] = table
+            self.store.forget_material(table.name)
 
     def _artefact(self, name: str, count: int) -> Artefact:
         return Artefact.of(ADAPTIVE_PATTERN, count, self.parameters, name)
@@ -60,11 +79,13 @@ class AdaptivePatternStore:
 
     def compute(self, table: BRDFTable, count: int) -> SamplingPattern:
         """Run Algorithm 1 on ``table`` and store the pattern (atomically); returns it."""
+        self._given(table)
         resources = Resources(store=self.store, tables={table.name: table})
         return resources.compute([self._artefact(table.name, count)])[0]
 
     def get(self, table: BRDFTable, count: int) -> SamplingPattern:
         """The stored pattern, computed first when missing."""
+        self._given(table)
         if self.has(table.name, count):
             return self.load(table.name, count)
         return self.compute(table, count)

@@ -34,7 +34,9 @@ class Resources:
         method first needs it, or ``None``.
     store
         Where shared patterns are kept: an `ArtefactStore`, a function of the database making one
-        (called when the database is opened), or ``None`` (computed when asked, not kept).
+        (called when the database is opened), or ``None`` (computed when asked, not kept). A
+        store given no ``tables`` keys its per-material patterns by the tables of `table`, the
+        very tables they are computed from.
     tables
         Further tables by name (an unknown query whose own artefacts a method needs, such as the
         adaptive pattern of ``brdfval sample --method adaptive --brdf FILE``).
@@ -47,6 +49,7 @@ class Resources:
                  tables: Mapping[str, BRDFTable] | None = None, threads: int = 2) -> None:
         self._database = database
         self._store = store
+        self._bind(store)
         self.tables = dict(tables or {})
         self.threads = int(threads)
         self._libraries: dict[tuple, TemplateLibrary] = {}
@@ -71,8 +74,15 @@ class Resources:
         if callable(self._store):
             if not self.has_database:
                 return None
-            self._store = self._store(self.database)
+            self._store = self._bind(self._store(self.database))
         return self._store
+
+    def _bind(self, store: Any) -> Any:
+        """Give a store without tables this one's (`table`): what a pattern is keyed by is what it
+        is computed from (`compute` reads `table` too)."""
+        if isinstance(store, ArtefactStore) and store.tables is None:
+            store.tables = self.table
+        return store
 
     def table(self, name: str) -> BRDFTable:
         """A table by name: one of `tables`, else the database's."""
