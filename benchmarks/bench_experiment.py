@@ -8,6 +8,7 @@ workers measured and the wall time on 100 workers estimated. Three parts, any of
     .venv/bin/python benchmarks/bench_experiment.py --results RUN_DIR     # a run, finished or not
     .venv/bin/python benchmarks/bench_experiment.py --scale-out           # Dask LocalCluster 1 vs 2
     .venv/bin/python benchmarks/bench_experiment.py --main                # the main job, by stage
+    .venv/bin/python benchmarks/bench_experiment.py --warm-main           # main job, cold vs warm
 
 ``--results`` reads a run folder (never writes to it): its wall time and peak memory
 (``summary.json``, when finished), the workers' seconds per stage (Algorithm 1 and the other
@@ -19,7 +20,14 @@ with the units cut for 100. Tasks not yet run are given the mean of their method
 ``--scale-out`` runs one subset experiment on a Dask LocalCluster of 1 and of 2 single-threaded
 worker processes (fresh folders, so both compute everything) and prints the speed-up.
 ``--main`` runs the main job's stages under a temporary root (database, experiment, report) and
-times each (``brdfval main --quiet`` does the same work). Timings on a shared machine are upper
+times each (``brdfval main --quiet`` does the same work). ``--warm-main`` runs, on the built-in
+150-material database, a full-database run into a cache folder (``--full-methods``, default the
+methods whose results are keyed by one material: adaptive and slices, and proposed1, whose
+templates are Algorithm 1 on every database material; ``--full-counts``, default the main job's),
+then the main job's database and experiment twice: cold (its own empty cache) and warm (on the
+full run's cache, ``EvaluateConfig.cache``), and prints both wall times, the Algorithm 1 runs and
+tasks each executed, and whether every task's PSNR, status and pattern agree (they must: the
+reuse is exact). The report stage is left out (nothing in it is cached). Timings on a shared machine are upper
 bounds: the load average is printed with them.
 """
 
@@ -73,8 +81,8 @@ def _measured(results: Path) -> tuple[dict[tuple, float], dict[tuple, float]]:
             seconds = ((p or {}).get("parameters") or {}).get("seconds")
             if seconds is None:
                 continue
-            if f.parent.parent.parent.name == producer:  # <producer>/<key>/<count>/<material>.json
-                shared[producer, int(f.parent.name), f.stem] = float(seconds)
+            if f.parent.parent.parent.name == producer:  # <producer>/<key>/<count>/<material>.<sha16>.json
+                shared[producer, int(f.parent.name), f.stem.rpartition(".")[0] or f.stem] = float(seconds)
             else:  # <producer>/<key>/<count>.json
                 shared[producer, int(f.stem), None] = float(seconds)
     return tasks, shared
@@ -286,6 +294,69 @@ def main_job(workers: int) -> None:
               f"{stats.peak_rss_mib} MiB")
 
 
+def warm_main(workers: int, full_methods: list[str], full_counts: list[int] | None,
+              keep: Path | None) -> None:
+    from brdfval.cli.main_job import plan_main_job, seed_from_built
+    from brdfval.data.formats.pattern import read_pattern
+    from brdfval.databases import default_database
+    from brdfval.experiments.evaluate import EvaluateConfig, _plan, run_evaluate
+    from brdfval.sampling import METHODS
+
+    t0 = time.perf_counter()
+    full_db = default_database(0, workers=workers, progress=False).path
+    print(f"built-in database at {full_db} ({time.perf_counter() - t0:.0f} s to open or build), {_load()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        root = keep if keep is not None else Path(tmp)
+        cache = root / "shared-cache"
+        plan = plan_main_job(root / "cold")
+        counts = list(full_counts or plan.counts)
+        t0 = time.perf_counter()
+        full = run_evaluate(EvaluateConfig(db=str(full_db), out=str(root / "full"), methods=full_methods,
+                                           counts=counts, materials=list(plan.queries), workers=workers,
+                                           cache=str(cache)), progress=False)
+        print(f"full-database run ({len(full_methods)} methods, counts {counts}, the main job's "
+              f"{len(plan.queries)} queries on all the database): {time.perf_counter() - t0:.1f} s, "
+              f"{full.shared_executed} Algorithm 1 runs, {full.executed} tasks, {_load()}")
+        runs = {}
+        for name, cache_dir in (("cold", None), ("warm", cache)):
+            p = plan_main_job(root / name)
+            t0 = time.perf_counter()
+            seed_from_built(p.db_dir, full_db, p.database)
+            from brdfval.databases import build_database
+
+            build_database(p.db_dir, workers=workers, progress=False, names=list(p.database))
+            t_db = time.perf_counter() - t0
+            config = EvaluateConfig(db=str(p.db_dir), out=str(p.results_dir), methods=tuple(METHODS),
+                                    counts=p.counts, materials=list(p.queries), workers=workers,
+                                    cache=None if cache_dir is None else str(cache_dir))
+            t0 = time.perf_counter()
+            stats = run_evaluate(config, progress=False)
+            t_exp = time.perf_counter() - t0
+            runs[name] = (p, config, stats)
+            print(f"main job, {name:<4} cache: database {t_db:5.1f} s + experiment {t_exp:6.1f} s = "
+                  f"{(t_db + t_exp) / 60:.2f} min; Algorithm 1 runs {stats.shared_executed} (found "
+                  f"{stats.shared_cached}), tasks run {stats.executed}, cached {stats.cached}, failed "
+                  f"{stats.failed}; {_load()}")
+        # the warm run's results are the cold run's, task by task
+        same, differ = 0, []
+        tasks = {}
+        for name, (p, config, _) in runs.items():
+            _, planned, _ = _plan(config, p.results_dir)
+            tasks[name] = {(t["method"], t["count"], t["material"]): t for t in planned}
+        for key, t in tasks["cold"].items():
+            w = tasks["warm"][key]
+            rc = _read(Path(t["record_path"]))
+            rw = _read(Path(w["record_path"]))
+            pc = read_pattern(t["pattern_path"]).positions
+            pw = read_pattern(w["pattern_path"]).positions
+            if all(rc[f] == rw[f] for f in ("psnr", "status", "samples")) and (pc == pw).all():
+                same += 1
+            else:
+                differ.append(key)
+        print(f"warm vs cold: {same} of {len(tasks['cold'])} tasks identical (PSNR, status, pattern)"
+              + (f"; DIFFERENT: {differ[:5]}" if differ else ""))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, help="a run folder of brdfval evaluate (read only)")
@@ -301,15 +372,25 @@ def main() -> None:
     parser.add_argument("--scale-queries", type=int, default=4)
     parser.add_argument("--scale-counts", type=int, nargs="+", default=[297, 911])
     parser.add_argument("--main", action="store_true", help="time the main job's stages")
+    parser.add_argument("--warm-main", action="store_true",
+                        help="time the main job cold and on the cache of a full-database run")
+    parser.add_argument("--full-methods", nargs="+", default=["adaptive", "slices", "proposed1"],
+                        help="methods of the full-database run of --warm-main")
+    parser.add_argument("--full-counts", type=int, nargs="+", default=None,
+                        help="counts of the full-database run of --warm-main (default: the main job's)")
+    parser.add_argument("--keep", type=Path, default=None,
+                        help="folder for the runs of --warm-main (default: a temporary one, removed)")
     args = parser.parse_args()
-    if not (args.results or args.scale_out or args.main):
-        parser.error("say what to measure: --results DIR, --scale-out, --main")
+    if not (args.results or args.scale_out or args.main or args.warm_main):
+        parser.error("say what to measure: --results DIR, --scale-out, --main, --warm-main")
     if args.results:
         analyse(args.results, args.db, args.methods, args.counts, args.workers, args.many)
     if args.scale_out:
         scale_out(args.scale_db, args.scale_queries, args.scale_counts)
     if args.main:
         main_job(args.workers)
+    if args.warm_main:
+        warm_main(args.workers, args.full_methods, args.full_counts, args.keep)
 
 
 if __name__ == "__main__":

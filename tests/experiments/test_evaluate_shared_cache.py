@@ -56,15 +56,16 @@ def dbs(tmp_path_factory) -> dict[str, Path]:
 
 
 def _run(db: Path, out: Path, cache: Path | None, materials):
-    config = EvaluateConfig(db=str(db), out=str(out), methods=METHODS, counts=[297], materials=list(materials),
-                            passes=0, workers=1, cache=None if cache is None else str(cache))
+    config = EvaluateConfig(db=str(db), out=str(out), methods=METHODS, counts=[297],
+                            materials=list(materials), passes=0, workers=1,
+                            cache=None if cache is None else str(cache))
     return run_evaluate(config, progress=False)
 
 
 def _records(cache: Path, db: Path, out: Path, materials) -> dict[tuple, dict]:
     """This run's task records by (method, material): read through its plan's keys."""
-    config = EvaluateConfig(db=str(db), out=str(out), methods=METHODS, counts=[297], materials=list(materials),
-                            passes=0, workers=1, cache=str(cache))
+    config = EvaluateConfig(db=str(db), out=str(out), methods=METHODS, counts=[297],
+                            materials=list(materials), passes=0, workers=1, cache=str(cache))
     _, tasks, _ = evaluate._plan(config, out)
     return {(t["method"], t["material"]): json.loads(Path(t["record_path"]).read_text(encoding="utf-8"))
             for t in tasks}
