@@ -25,10 +25,11 @@ times each (``brdfval main --quiet`` does the same work). ``--warm-main`` runs, 
 methods whose results are keyed by one material: adaptive and slices, and proposed1, whose
 templates are Algorithm 1 on every database material; ``--full-counts``, default the main job's),
 then the main job's database and experiment twice: cold (its own empty cache) and warm (on the
-full run's cache, ``EvaluateConfig.cache``), and prints both wall times, the Algorithm 1 runs and
-tasks each executed, and whether every task's PSNR, status and pattern agree (they must: the
-reuse is exact). The report stage is left out (nothing in it is cached). Timings on a shared machine are upper
-bounds: the load average is printed with them.
+full run's cache, ``EvaluateConfig.cache``), and prints both wall times, the shared computations
+(Algorithm 1 per material, the uniform tuning, the global pattern) and tasks each executed, and
+whether every task's PSNR, status and pattern agree (they must: the reuse is exact). The report
+stage is left out (nothing in it is cached). Timings on a shared machine are upper bounds: the
+load average is printed with them.
 """
 
 from __future__ import annotations
@@ -316,7 +317,7 @@ def warm_main(workers: int, full_methods: list[str], full_counts: list[int] | No
                                            cache=str(cache)), progress=False)
         print(f"full-database run ({len(full_methods)} methods, counts {counts}, the main job's "
               f"{len(plan.queries)} queries on all the database): {time.perf_counter() - t0:.1f} s, "
-              f"{full.shared_executed} Algorithm 1 runs, {full.executed} tasks, {_load()}")
+              f"{full.shared_executed} shared computations, {full.executed} tasks, {_load()}")
         runs = {}
         for name, cache_dir in (("cold", None), ("warm", cache)):
             p = plan_main_job(root / name)
@@ -334,9 +335,9 @@ def warm_main(workers: int, full_methods: list[str], full_counts: list[int] | No
             t_exp = time.perf_counter() - t0
             runs[name] = (p, config, stats)
             print(f"main job, {name:<4} cache: database {t_db:5.1f} s + experiment {t_exp:6.1f} s = "
-                  f"{(t_db + t_exp) / 60:.2f} min; Algorithm 1 runs {stats.shared_executed} (found "
-                  f"{stats.shared_cached}), tasks run {stats.executed}, cached {stats.cached}, failed "
-                  f"{stats.failed}; {_load()}")
+                  f"{(t_db + t_exp) / 60:.2f} min; shared computations (Algorithm 1 per material, uniform, "
+                  f"global) run {stats.shared_executed}, found {stats.shared_cached}; tasks run "
+                  f"{stats.executed}, cached {stats.cached}, failed {stats.failed}; {_load()}")
         # the warm run's results are the cold run's, task by task
         same, differ = 0, []
         tasks = {}

@@ -9,6 +9,7 @@ import pytest
 from brdfval.cli.main_job import plan_main_job, seed_from_built
 from brdfval.data.database import load_database, material_names
 from brdfval.databases import build, build_database
+from brdfval.errors import BRDFValueError
 
 NAMES = [material_names()[i] for i in (2, 20, 45)]
 
@@ -62,3 +63,36 @@ def test_nothing_is_copied_across_identities(source, tmp_path):
 def test_plan_of_the_default_job_has_a_training_subset(tmp_path):
     plan = plan_main_job(tmp_path)
     assert len(plan.queries) == 12 and len(plan.database) == 72 and set(plan.queries) <= set(plan.database)
+
+
+class _Captured(BRDFValueError):
+    """What the stand-in experiment raises once it has seen its configuration."""
+
+
+def test_cache_option_reaches_the_experiment(source, tmp_path, monkeypatch):
+    """``brdfval main --cache DIR`` and ``brdfval evaluate --cache DIR`` run the experiment on DIR."""
+    import dataclasses
+
+    from brdfval.cli import evaluate as evaluate_cli
+    from brdfval.cli import main as cli_main
+    from brdfval.cli import main_job
+
+    seen = []
+
+    def capture(config, progress=True):
+        seen.append(config.cache)
+        raise _Captured
+
+    monkeypatch.setattr(main_job, "run_evaluate", capture)
+    monkeypatch.setattr(evaluate_cli, "run_evaluate", capture)
+    # the built database as the training one (nothing to build), its materials the queries
+    plan = dataclasses.replace(plan_main_job(tmp_path), queries=tuple(NAMES), database=tuple(NAMES),
+                               db_dir=source, cache_dir=tmp_path / "shared")
+    with pytest.raises(_Captured):
+        main_job.run_main_job(plan, workers=1, progress=False, source=source)
+    with pytest.raises(_Captured):
+        main_job.run_main_job(dataclasses.replace(plan, cache_dir=None), workers=1, progress=False,
+                              source=source)
+    assert cli_main(["evaluate", "--db", str(source), "--out", str(tmp_path / "out"), "--cache",
+                     str(tmp_path / "c2"), "--quiet"]) != 0  # the stand-in's error, after the config
+    assert seen == [str(tmp_path / "shared"), None, str(tmp_path / "c2")]

@@ -179,3 +179,24 @@ def test_a_pattern_of_the_old_layout_is_not_read_nor_removed(dbs, tmp_path):
     assert stats.failed == 0 and stats.shared_executed == len(B_NAMES)  # computed anew
     assert old.read_bytes() == before
     assert read_pattern(store.path(art)).method == "adaptive"
+
+
+def test_adaptive_pattern_store_counts_and_follows_a_replaced_table(dbs, tmp_path):
+    """`AdaptivePatternStore` (live capture, reports): a table's pattern is computed once, loaded
+    after; another table under the same name is another pattern, the first one kept."""
+    from brdfval.data.table import BRDFTable
+    from brdfval.sampling.pattern_store import AdaptivePatternStore
+
+    table = load_database(dbs["b"])[B_NAMES[0]]
+    store = AdaptivePatternStore(tmp_path, passes=0)
+    first = store.get(table, 297)
+    assert (store.store.misses, store.store.hits) == (1, 0)
+    assert np.array_equal(store.get(table, 297).positions, first.positions)
+    assert (store.store.misses, store.store.hits) == (1, 1)
+    brighter = BRDFTable(table.values * 1.5, name=table.name)
+    store.get(brighter, 297)
+    assert (store.store.misses, store.store.hits) == (2, 1)
+    assert store.path(table.name, 297).name == f"{table.name}.{table_digest(brighter)[:16]}.json"
+    assert len(list((tmp_path / "adaptive").rglob(f"{table.name}.*.json"))) == 2
+    with pytest.raises(Exception, match="not given"):
+        AdaptivePatternStore(tmp_path, passes=0).has(table.name, 297)
