@@ -32,7 +32,7 @@ there is no revision number to bump by hand. The layout of an `ArtefactStore`::
 
 For a per-material producer ``<key16>`` is made of the producer, its parameters and its code (no
 database); for a database-wide one of those and the database's identity. Stores written before
-per-material keys (brdfval 0.x up to this layout: ``<count>/<material>.json`` in a folder whose
+per-material keys (adaptive patterns at ``<count>/<material>.json``, in a folder whose
 key held the database's digest) are not read: their folders have other keys, so their patterns
 are computed again under the new layout, and the old files are left where they are (they are not
 this code's to delete; remove ``ROOT/adaptive/<key16>`` folders without ``.<sha16>`` file names by
