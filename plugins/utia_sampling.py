@@ -36,6 +36,7 @@ __all__ = ["mixture_masses", "mixture_pdf", "sample_table", "sample_cosine", "sa
 def mixture_masses(dr: Any, arrays: Backend, tables: DeviceTables, incident: Incident,
                    active: Any) -> list[Any]:
     """``w_k T_k`` of the four incident nodes (one packet: the totals of the incident cell)."""
+    # nodes[0] = 48 t + p with the elevation cell t <= 5 (clipped): the incident cell's index
     totals = arrays.fetch_packet(dr, tables.totals, incident.nodes[0], 4, active)
     return [w * t for w, t in zip(incident.weights, totals, strict=True)]
 

@@ -358,8 +358,8 @@ def alias_table(dr: Any, arrays: Backend, weight: Any) -> Any:
     ``a`` is filled by the first heavy slot with ``S_j >= D_a``, and heavy slot ``j`` keeps
     ``q_j = 1 + S_j - D'`` (``D'`` the deficits of the light slots it and its predecessors
     filled) and takes the rest from heavy slot ``j + 1``: two binary searches over prefix sums,
-    no sequential loop (Huebschle-Schneider & Sanders 2019, Section 4). In float64; the result
-    is float32.
+    no sequential loop (after the parallel sweep of Huebschle-Schneider & Sanders 2019). In
+    float64; the result is float32.
     """
     n = N_CELLS
     count = dr.width(weight)
