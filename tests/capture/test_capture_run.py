@@ -121,44 +121,62 @@ def _sparse_case(fabric, tmp_path, pattern):
     """A capture of ``pattern`` and the offline reconstruction of the same samples, noise-free, at
     the directions the rig reached: a pair inside the arms' forbidden zone is measured nudged out
     of it (``(0, 0, 0, 0)`` at 1.5 degrees, opposite azimuths) and filed under its grid position.
-    On generator v3 that, not the instrument's noise, limits a pattern fitted to the material
-    (Algorithm 1's own at 1438 samples: 89 dB at the nominal directions, 85 dB as the rig
-    measures them)."""
+
+    Asserts what the capture may add to the offline reconstruction's error: the instrument's
+    noise and nothing else. Per sample the values are unbiased and within a few 0.1 % of the truth
+    at the reached directions (one corrupted sample of 1438 would raise the RMS above 1 %); the
+    table's error is the offline reconstruction's plus the noise's as propagated by the
+    reconstruction (the two are independent, so their squares add, as for the 81 x 81 capture).
+    Returns ``(captured, offline, noise, result)`` in dB."""
     plan = make_plan(RIG, pattern)
     with GonioSimulator(fabric, RIG, seed=9) as sim:
         result = run_capture(plan, sim.instrument(), tmp_path / "run", durable=False)
     run = tmp_path / "run"
-    offline = table_from_grid_samples(_samples(run, "grid"), _truth_at(fabric, _actual(run)))
-    return psnr(fabric, result.table), psnr(fabric, offline), result
+    assert result.summary["samples"] == pattern.count
+    rel = result.values / _truth_at(fabric, _actual(run)) - 1
+    assert abs(rel.mean()) < 1e-3 and np.sqrt((rel**2).mean()) < 1e-2, (rel.mean(), np.sqrt((rel**2).mean()))
+    offline_table = table_from_grid_samples(_samples(run, "grid"), _truth_at(fabric, _actual(run)))
+    captured, offline = psnr(fabric, result.table), psnr(fabric, offline_table)
+    noise = psnr(offline_table, result.table)
+    combined = -10 * np.log10(10 ** (-offline / 10) + 10 ** (-noise / 10))
+    assert captured == pytest.approx(combined, abs=0.5), (captured, offline, noise)
+    assert captured <= offline + 0.1, (captured, offline)
+    return captured, offline, noise, result
 
 
 DATA = Path(__file__).parent / "data"
 
 
-def test_adaptive_1438_capture_reconstructs_within_1db_of_offline(fabric, tmp_path):
-    """The same comparison with a fixed adaptive pattern (Algorithm 1's for this material, stored as
-    test data; computing it takes seconds to a minute); proposed1 itself is the next test."""
+def test_adaptive_1438_capture_reconstructs_within_its_noise(fabric, tmp_path):
+    """The comparison with a fixed adaptive pattern (Algorithm 1's for this material at 1438
+    samples, stored as test data: computing it takes a few seconds; the slow test below checks
+    that it is still what Algorithm 1 gives). The pattern fits the material so well (86 dB at the
+    reached directions) that the instrument's noise is felt: about 1 dB here, against 0.01 dB for
+    the uniform pattern at 74 dB."""
     pattern = read_pattern(DATA / "adaptive_1438_m010_fabric03.json")
     assert pattern.count == 1438 and pattern.method == "adaptive"
-    captured, offline, result = _sparse_case(fabric, tmp_path, pattern)
-    assert result.summary["samples"] == 1438
-    assert abs(captured - offline) < 1.0, (captured, offline)
+    captured, offline, _, _ = _sparse_case(fabric, tmp_path, pattern)
+    assert offline > 80.0, offline
 
 
 @pytest.mark.slow
-def test_uniform_1438_capture_reconstructs_within_1db_of_offline(fabric, tmp_path):
+def test_uniform_1438_capture_reconstructs_within_its_noise(fabric, tmp_path):
     from brdfval.sampling.uniform import uniform_pattern
 
-    captured, offline, _ = _sparse_case(fabric, tmp_path, uniform_pattern(1438))
-    assert abs(captured - offline) < 1.0, (captured, offline)
+    captured, offline, _, _ = _sparse_case(fabric, tmp_path, uniform_pattern(1438))
+    assert abs(captured - offline) < 0.1, (captured, offline)
 
 
 @pytest.mark.slow
-def test_freshly_computed_adaptive_pattern_capture(fabric, tmp_path):
+def test_stored_adaptive_pattern_is_algorithm_1s(fabric):
+    """The test data above is Algorithm 1's pattern for the material today (regenerate it with
+    ``write_pattern(adaptive_pattern(builtin_material("m010_fabric03"), 1438), PATH)`` when the
+    algorithm or the built-in database changes)."""
     from brdfval.sampling.adaptive import adaptive_pattern
 
-    captured, offline, _ = _sparse_case(fabric, tmp_path, adaptive_pattern(fabric, 1438))
-    assert abs(captured - offline) < 1.0, (captured, offline)
+    stored = read_pattern(DATA / "adaptive_1438_m010_fabric03.json")
+    fresh = adaptive_pattern(fabric, 1438)
+    assert np.array_equal(np.asarray(stored.positions), np.asarray(fresh.positions))
 
 
 def test_live_method_drives_the_run_and_resumes_by_replay(fabric, tmp_path, toy_live_method):
