@@ -299,7 +299,7 @@ def warm_main(workers: int, full_methods: list[str], full_counts: list[int] | No
               keep: Path | None) -> None:
     from brdfval.cli.main_job import plan_main_job, seed_from_built
     from brdfval.data.formats.pattern import read_pattern
-    from brdfval.databases import default_database
+    from brdfval.databases import build_database, default_database
     from brdfval.experiments.evaluate import EvaluateConfig, _plan, run_evaluate
     from brdfval.sampling import METHODS
 
@@ -323,8 +323,6 @@ def warm_main(workers: int, full_methods: list[str], full_counts: list[int] | No
             p = plan_main_job(root / name)
             t0 = time.perf_counter()
             seed_from_built(p.db_dir, full_db, p.database)
-            from brdfval.databases import build_database
-
             build_database(p.db_dir, workers=workers, progress=False, names=list(p.database))
             t_db = time.perf_counter() - t0
             config = EvaluateConfig(db=str(p.db_dir), out=str(p.results_dir), methods=tuple(METHODS),

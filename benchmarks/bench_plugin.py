@@ -251,7 +251,7 @@ def bench_floor(mi, res: int, spp: int, repeats: int, lanes: int = 1 << 20) -> d
     """Render time of the scene's parts, and one lookup's memory reads against the built-in's eval."""
     import brdfval_mitsuba as bm
     import drjit as dr
-    from brdfval_mitsuba.utia_tables import N_CELLS, N_NODES
+    from brdfval_mitsuba.utia_tables import N_CELLS, N_NODES, backend
 
     from brdfval.rendering.scenes import load_scene
     from brdfval.rendering.tabulate import tabulate_bsdf
@@ -276,7 +276,7 @@ def bench_floor(mi, res: int, spp: int, repeats: int, lanes: int = 1 << 20) -> d
     rng = np.random.default_rng(0)
     quads = N_NODES * N_CELLS * 3  # the RGB packets' 4-float quads
     packets = mi.Float(rng.random(4 * quads, dtype=np.float32))
-    vector4 = type(dr.zeros(mi.Vector4f))
+    vector4 = backend(mi, dr).Vector4  # the plugin's own packet type
     coherent = dr.arange(mi.UInt32, lanes) // 64
     scattered = mi.UInt32(rng.integers(0, quads // 12, lanes, dtype=np.uint32))
 
