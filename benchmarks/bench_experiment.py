@@ -6,6 +6,7 @@ subset) in at most 3 minutes; the experiment on a Dask cluster, with the speed-u
 workers measured and the wall time on 100 workers estimated. Three parts, any of them::
 
     .venv/bin/python benchmarks/bench_experiment.py --results RUN_DIR     # a run, finished or not
+    .venv/bin/python benchmarks/bench_experiment.py --results RUN_DIR --cache DIR  # run made with --cache
     .venv/bin/python benchmarks/bench_experiment.py --scale-out           # Dask LocalCluster 1 vs 2
     .venv/bin/python benchmarks/bench_experiment.py --main                # the main job, by stage
     .venv/bin/python benchmarks/bench_experiment.py --warm-main           # main job, cold vs warm
@@ -13,7 +14,9 @@ workers measured and the wall time on 100 workers estimated. Three parts, any of
 ``--results`` reads a run folder (never writes to it): its wall time and peak memory
 (``summary.json``, when finished), the workers' seconds per stage (Algorithm 1 and the other
 shared patterns from the stored patterns' ``seconds``, each method's tasks from
-``cache/tasks/*.json``), and replays the measured times through the scheduler
+``cache/tasks/*.json``, or ``--cache DIR``'s for a run made with ``brdfval evaluate --cache DIR``:
+a shared cache also holds other runs' records, which then inform the estimate of tasks not run),
+and replays the measured times through the scheduler
 (`brdfval.experiments.evaluate.simulate_schedule`): the previous order (every shared pattern
 first, a barrier, then the tasks), the dependency-aware schedule on 2 workers, and on 100 workers
 with the units cut for 100. Tasks not yet run are given the mean of their method and count.
@@ -65,17 +68,17 @@ def _read(path: Path):
         return None
 
 
-def _measured(results: Path) -> tuple[dict[tuple, float], dict[tuple, float]]:
+def _measured(cache: Path) -> tuple[dict[tuple, float], dict[tuple, float]]:
     """Worker seconds per finished task ``(method, count, material)`` and per stored shared pattern
-    ``(producer, count, material or None)``."""
+    ``(producer, count, material or None)`` of the cache folder ``cache``."""
     tasks = {}
-    for f in (results / "cache" / "tasks").glob("*.json"):
+    for f in (cache / "tasks").glob("*.json"):
         r = _read(f)
         if isinstance(r, dict) and r.get("status") == "ok" and "wall_seconds" in r:
             tasks[r["method"], int(r["count"]), r["material"]] = float(r["wall_seconds"])
     shared = {}
     for producer in ("adaptive", "global", "uniform"):
-        for f in (results / "cache" / producer).glob("*/**/*.json"):
+        for f in (cache / producer).glob("*/**/*.json"):
             if f.name == "key.json":
                 continue
             p = _read(f)
@@ -147,7 +150,7 @@ def _node_seconds(nodes, task_s: dict, shared_s: dict, n_db: int) -> tuple[dict[
 
 
 def analyse(results: Path, db: str | None, methods: list[str] | None, counts: list[int] | None,
-            workers: int, many: int) -> None:
+            workers: int, many: int, cache: Path | None = None) -> None:
     from brdfval.experiments import evaluate
     from brdfval.experiments.evaluate import EvaluateConfig, simulate_schedule
     from brdfval.sampling import METHODS
@@ -164,7 +167,11 @@ def analyse(results: Path, db: str | None, methods: list[str] | None, counts: li
         db = db or str(Path("~/.cache/brdfval/db-v3-s0").expanduser())
         methods, counts = methods or list(METHODS), counts or list(FULL_COUNTS)
         materials, parameters, passes = None, {}, None
-    task_s, shared_s = _measured(results)
+    cache = cache if cache is not None else results / "cache"
+    if not (cache / "tasks").is_dir():
+        raise SystemExit(f"{cache}: no task records (cache/tasks/); a run made with `brdfval evaluate "
+                         "--cache DIR` keeps them in DIR: pass --cache DIR")
+    task_s, shared_s = _measured(cache)
     with tempfile.TemporaryDirectory() as scratch:  # the plan is made for a scratch folder: never the run's
         config = EvaluateConfig(db=db, out=scratch, methods=methods, counts=counts, materials=materials,
                                 passes=passes, parameters=parameters)
@@ -359,6 +366,8 @@ def warm_main(workers: int, full_methods: list[str], full_counts: list[int] | No
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, help="a run folder of brdfval evaluate (read only)")
+    parser.add_argument("--cache", type=Path, default=None,
+                        help="the run's cache folder when it was made with --cache (default RUN_DIR/cache)")
     parser.add_argument("--db", help="its database, when the run has no summary.json yet")
     parser.add_argument("--methods", nargs="+", help="its methods, when the run has no summary.json yet")
     parser.add_argument("--counts", type=int, nargs="+",
@@ -383,7 +392,7 @@ def main() -> None:
     if not (args.results or args.scale_out or args.main or args.warm_main):
         parser.error("say what to measure: --results DIR, --scale-out, --main, --warm-main")
     if args.results:
-        analyse(args.results, args.db, args.methods, args.counts, args.workers, args.many)
+        analyse(args.results, args.db, args.methods, args.counts, args.workers, args.many, args.cache)
     if args.scale_out:
         scale_out(args.scale_db, args.scale_queries, args.scale_counts)
     if args.main:
