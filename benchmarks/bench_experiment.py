@@ -188,8 +188,9 @@ def analyse(results: Path, db: str | None, methods: list[str] | None, counts: li
               f"{run.get('shared_seconds', 0) / 60:.1f} min; {summary['parameters'].get('executor')}")
         if run.get("peak_rss_mib"):
             peaks = run["peak_rss_mib"]
-            print(f"peak memory: main process {peaks.get('main', 0):.0f} MiB, largest worker "
-                  f"{peaks.get('worker', float('nan')):.0f} MiB")
+            worker = (f"largest worker {peaks['worker']:.0f} MiB" if "worker" in peaks
+                      else "no worker processes (one worker runs in the main process)")
+            print(f"peak memory: main process {peaks.get('main', 0):.0f} MiB, {worker}")
     else:
         print("no summary.json (the run is not finished): times of what has been run so far")
     print("workers' seconds by stage (CPU-minutes; measured / all):")
