@@ -189,7 +189,7 @@ def analyse(results: Path, db: str | None, methods: list[str] | None, counts: li
         if run.get("peak_rss_mib"):
             peaks = run["peak_rss_mib"]
             worker = (f"largest worker {peaks['worker']:.0f} MiB" if "worker" in peaks
-                      else "no worker processes (one worker runs in the main process)")
+                      else "workers not measured (one worker: in the main process; Dask: its own)")
             print(f"peak memory: main process {peaks.get('main', 0):.0f} MiB, {worker}")
     else:
         print("no summary.json (the run is not finished): times of what has been run so far")
