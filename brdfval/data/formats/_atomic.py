@@ -3,12 +3,22 @@
 Before anything is written the target is checked (`check_target`): a folder, a path under a file,
 a device, or an existing file of another kind than the writer's (`FileKind`) is refused with one
 error naming it, so a write never replaces what brdfval could not have written.
+
+The temporary file is ``.NAME.PID-HOST-RANDOM.partial.EXT`` beside the target (``HOST`` a tag of
+this machine's name). An error removes it; a SIGKILL or a power cut cannot, so each write of a
+target first removes that target's temporaries left by processes of this host that no longer run
+(`partial_files`): the next write, or the rerun of a killed command, leaves no partial file
+behind, and nothing another process may still be writing, or that brdfval did not name, is
+touched.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
+import platform
+import re
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -17,7 +27,52 @@ from brdfval.data.formats._sniff import HEAD_BYTES, FileKind
 from brdfval.errors import BRDFPathError
 
 __all__ = ["atomic_path", "write_bytes_atomic", "write_text_atomic", "check_target", "ensure_folder",
-           "umask_mode"]
+           "umask_mode", "partial_files", "pid_alive"]
+
+#: This machine in temporary file names: a pid says whether a writer still runs only on its host.
+HOST_TAG = hashlib.sha256(platform.node().encode("utf-8")).hexdigest()[:8]
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def _partial_prefix(target: Path) -> str:
+    return f".{target.name}."
+
+
+def _partial_suffix(target: Path) -> str:
+    return ".partial" + "".join(target.suffixes[-1:])
+
+
+def partial_files(path: str | os.PathLike[str]) -> list[Path]:
+    """Temporary files of ``path`` left by killed writers: named by `atomic_path` for this target,
+    with this host's tag and the pid of a process that no longer runs (regular files only)."""
+    target = Path(path)
+    prefix, suffix = _partial_prefix(target), _partial_suffix(target)
+    pattern = re.compile(re.escape(prefix) + r"(\d+)-" + HOST_TAG + r"-[A-Za-z0-9_]+" + re.escape(suffix))
+    found = []
+    try:
+        entries = os.scandir(target.parent)
+    except OSError:  # no folder yet, or not readable: nothing of ours can be there
+        return []
+    with entries:
+        for entry in entries:
+            if not entry.name.startswith(prefix):
+                continue
+            match = pattern.fullmatch(entry.name)
+            if match and entry.is_file(follow_symlinks=False) and not pid_alive(int(match.group(1))):
+                found.append(Path(entry.path))
+    return sorted(found)
 
 
 def umask_mode(mode: int = 0o666) -> int:
@@ -79,13 +134,17 @@ def atomic_path(path: str | os.PathLike[str], kind: FileKind | None = None) -> I
     """Yield a temporary path beside ``path``; on success it is renamed to ``path``.
 
     An exception, a kill or a power cut never leaves a partial file under the final name: the
-    temporary file is removed on error and the rename is atomic on POSIX file systems. The
-    target is checked first (`check_target`, with ``kind``).
+    temporary file is removed on error and the rename is atomic on POSIX file systems; one left
+    by a kill is removed by the next write of the target (`partial_files`). The target is
+    checked first (`check_target`, with ``kind``).
     """
     target = check_target(path, kind)
     ensure_folder(target.parent)
+    for stale in partial_files(target):  # left by a killed writer of this target
+        with contextlib.suppress(FileNotFoundError):
+            stale.unlink()
     fd, tmp_name = tempfile.mkstemp(
-        prefix=f".{target.name}.", suffix=".partial" + "".join(target.suffixes[-1:]),
+        prefix=f"{_partial_prefix(target)}{os.getpid()}-{HOST_TAG}-", suffix=_partial_suffix(target),
         dir=target.parent,
     )
     os.close(fd)

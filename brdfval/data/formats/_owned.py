@@ -20,26 +20,13 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from brdfval.data.formats._atomic import ensure_folder, umask_mode, write_text_atomic
+from brdfval.data.formats._atomic import ensure_folder, pid_alive, umask_mode, write_text_atomic
 from brdfval.errors import BRDFPathError
 
 __all__ = ["STAGING_MARKER", "pid_alive", "read_marker", "write_marker", "make_staging_folder",
            "clean_stale_staging", "folder_files", "refuse_overlap"]
 
 STAGING_MARKER = ".brdfval-staging.json"
-
-
-def pid_alive(pid: int) -> bool:
-    """Whether process ``pid`` exists on this machine."""
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # exists, owned by someone else
-        return True
-    return True
 
 
 def read_marker(path: str | os.PathLike[str], fmt: str) -> dict[str, Any] | None:
