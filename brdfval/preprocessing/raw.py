@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from brdfval.data.formats._atomic import atomic_path, write_text_atomic
+from brdfval.data.formats._sniff import FileKind
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFFormatError, BRDFValueError
 
@@ -59,6 +60,8 @@ __all__ = [
     "N_RAW_PAIRS",
     "RAW_FORMAT",
     "RAW_EXTENSIONS",
+    "RAW_NPZ_FILE",
+    "RAW_CSV_FILE",
     "RawMeasurement",
     "raw_directions",
     "raw_direction_index",
@@ -80,6 +83,18 @@ RAW_VERSION = 1
 RAW_EXTENSIONS = (".npz", ".csv")
 _TOLERANCE_DEG = 0.01
 _CSV_COLUMNS = ("theta_i_deg", "phi_i_deg", "theta_v_deg", "phi_v_deg", "r", "g", "b")
+#: The first bytes `write_raw` gives a ``.csv``: the header comment, its keys sorted.
+_CSV_HEAD = b'# {"format": "' + RAW_FORMAT.encode() + b'"'
+#: The first member `write_raw` stores in a ``.npz``; a zip's local header holds its name at 30.
+_NPZ_FIRST_MEMBER = b"header.npy"
+#: What an existing file must be for `write_raw` to replace it: a raw measurement it wrote (the
+#: ``.npz`` a zip whose first member is ``header.npy``, the ``.csv`` starting with the JSON header
+#: comment), so that ``--out classes.csv`` or a foreign archive is refused, never overwritten.
+RAW_NPZ_FILE = FileKind("a brdfval raw measurement (.npz archive whose first member is header.npy)",
+                        lambda head, size: head.startswith(b"PK\x03\x04")
+                        and head[30:30 + len(_NPZ_FIRST_MEMBER)] == _NPZ_FIRST_MEMBER)
+RAW_CSV_FILE = FileKind("a brdfval raw measurement (.csv starting with its '# {\"format\": "
+                        "\"brdfval-raw\"' header)", lambda head, size: head.startswith(_CSV_HEAD))
 
 
 def raw_directions() -> tuple[NDArray, NDArray]:
@@ -311,7 +326,12 @@ def _flat_angles() -> list[NDArray]:
 
 
 def write_raw(raw: RawMeasurement, path: str | os.PathLike[str]) -> Path:
-    """Write ``raw`` to ``.npz`` or ``.csv`` (by extension), atomically (see the module notes)."""
+    """Write ``raw`` to ``.npz`` or ``.csv`` (by extension), atomically (see the module notes).
+
+    An existing non-empty file is replaced only when it is a raw measurement of that extension
+    (`RAW_NPZ_FILE`, `RAW_CSV_FILE`); anything else is refused before writing
+    (`brdfval.errors.BRDFPathError` naming it).
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     ti, pi, tv, pv = _flat_angles()
@@ -320,7 +340,7 @@ def write_raw(raw: RawMeasurement, path: str | os.PathLike[str]) -> Path:
         arrays = {"header": np.array(_header(raw)), "theta_i_deg": ti, "phi_i_deg": pi,
                   "theta_v_deg": tv, "phi_v_deg": pv, "rgb": rgb}
         arrays.update({f"field_{k}": v.ravel() for k, v in raw.sample_fields.items()})
-        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        with atomic_path(path, RAW_NPZ_FILE) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **arrays)
         return path
     if suffix == ".csv":
@@ -331,7 +351,7 @@ def write_raw(raw: RawMeasurement, path: str | os.PathLike[str]) -> Path:
         cols = [ti, pi, tv, pv, rgb[:, 0], rgb[:, 1], rgb[:, 2],
                 *(raw.sample_fields[n].ravel().astype(np.float64) for n in names)]
         np.savetxt(buf, np.stack(cols, axis=1), delimiter=",", fmt="%.17g")
-        return write_text_atomic(path, buf.getvalue())
+        return write_text_atomic(path, buf.getvalue(), kind=RAW_CSV_FILE)
     raise BRDFFormatError(path, f"cannot be written as a raw measurement: extension {suffix!r}; "
                                 f"use one of {', '.join(RAW_EXTENSIONS)}")
 

@@ -235,3 +235,33 @@ def test_from_samples_in_a_capture_layout():
         RawMeasurement.from_samples(dirs[1:], rgb[1:])
     with pytest.raises(BRDFValueError, match=r"\(n, 4\) array"):
         RawMeasurement.from_samples(dirs[:, :3], rgb)
+
+
+@pytest.mark.parametrize("ext", ["npz", "csv"])
+def test_a_write_replaces_only_a_raw_file(tmp_path, raw, ext):
+    """``brdfval raw synth --out classes.csv`` must not destroy a user's CSV (or zip): an existing
+    file is replaced only when it is a raw measurement brdfval wrote (docs/reliability.md)."""
+    import zipfile
+
+    from brdfval.errors import BRDFPathError
+
+    csv_file = tmp_path / "classes.csv"
+    csv_file.write_text("name,category\nm001_paper01,paper\n")
+    zip_file = tmp_path / "photos.npz"
+    with zipfile.ZipFile(zip_file, "w") as z:
+        z.writestr("a.txt", "hello")
+    other_npz = tmp_path / "arrays.npz"
+    np.savez(other_npz, rgb=np.zeros(3))  # a numpy archive, not a raw measurement
+    foreign = {"csv": [csv_file], "npz": [zip_file, other_npz]}[ext]
+    for path in foreign:
+        before = path.read_bytes()
+        with pytest.raises(BRDFPathError, match="exists and is not"):
+            write_raw(raw, path)
+        assert path.read_bytes() == before
+    own = write_raw(raw, tmp_path / f"m.{ext}")
+    write_raw(add_noise(raw, relative=0.01, seed=1), own)  # its own kind: replaced
+    assert read_raw(own).metadata["noise_relative"] == 0.01
+    empty = tmp_path / f"empty.{ext}"
+    empty.write_bytes(b"")
+    write_raw(raw, empty)  # an empty file holds nothing to lose
+    assert read_raw(empty).name == raw.name
