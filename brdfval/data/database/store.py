@@ -296,6 +296,12 @@ class _Arrays:
             raise BRDFFormatError(path, f"cannot be read ({exc.strerror or exc})") from exc
         if data.size * 8 != BIN_SIZE:
             raise BRDFFormatError(path, f"has {data.size * 8} bytes; a UTIA .bin table is {BIN_SIZE}")
+        bad = ~np.isfinite(data)
+        if bad.any():  # as read_bin refuses it: a damaged table must not enter db.values
+            raise BRDFFormatError(
+                path, f"holds {int(bad.sum())} NaN or infinite value(s) (first at flat index "
+                      f"{int(np.flatnonzero(bad)[0])}): damaged; rerun the command that made the folder "
+                      "(`brdfval db synth --out` or the same `brdfval db import`): it rewrites such a table")
         return data.reshape(TABLE_SHAPE)
 
     @property

@@ -80,6 +80,23 @@ def test_damage_is_named(built, tmp_path):
         load_database(tmp_path / "nowhere")
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_table_with_nan_is_refused_naming_its_file(built, tmp_path, bad):
+    """A damaged table of the right size used to be read silently into ``db.values`` (NaN in
+    every PSNR and fit computed from it), and ``db[name]`` failed without naming the file."""
+    copy = tmp_path / "copy"
+    shutil.copytree(built, copy)
+    path = copy / "m121_wood01.bin"
+    values = np.fromfile(path, dtype="<f8")
+    values[1000] = bad
+    values.tofile(path)
+    for read in (lambda db: db.values, lambda db: db["m121_wood01"], lambda db: db.luminance):
+        with pytest.raises(BRDFFormatError, match=r"m121_wood01\.bin: holds 1 NaN or infinite value.*"
+                                                  r"flat index 1000"):
+            read(load_database(copy))
+    assert load_database(copy)["m076_fabric111"].name == "m076_fabric111"  # the others still read
+
+
 def test_a_folder_without_an_index_says_what_to_run(built, tmp_path):
     tables = tmp_path / "tables"
     tables.mkdir()
