@@ -13,8 +13,10 @@ import json
 
 from brdfval.cli import add_command
 from brdfval.cli._arguments import finite_float, nonnegative_float, nonnegative_int
+from brdfval.data.database.catalogue import DEFAULT_ALIGNMENT_TEMPLATE
 from brdfval.data.formats import read_brdf, write_brdf
 from brdfval.data.grid import PHI_STEP_DEG
+from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.alignment import (
     align,
     default_template,
@@ -29,19 +31,26 @@ from brdfval.preprocessing.raw import (
     read_raw,
     write_raw,
 )
-from brdfval.preprocessing.resample import RBFSettings, resample
+from brdfval.preprocessing.resample import RBF_KERNELS, RBFSettings, resample
 
 __all__ = ["register"]
 
 
 def _raw_synth(args: argparse.Namespace) -> int:
     if args.table:
+        # they choose and turn a database material; a table is sampled as it is
+        given = [f"material {args.material!r}" if args.material is not None else "",
+                 "--seed" if args.seed is not None else "", "--rotation" if args.rotation is not None else ""]
+        if any(given):
+            raise BRDFValueError(f"{', '.join(g for g in given if g)}: only for a database material, not "
+                                 f"with --table {args.table} (rotate a table with `brdfval align`)")
         raw = raw_from_table(read_brdf(args.table))
         if args.noise > 0:
             raw = add_noise(raw, relative=args.noise, seed=args.noise_seed)
     else:
-        which: int | str = int(args.material) if args.material.isdigit() else args.material
-        raw = raw_from_material(which, seed=args.seed, rotation_deg=args.rotation, noise=args.noise,
+        material = DEFAULT_ALIGNMENT_TEMPLATE if args.material is None else args.material
+        which: int | str = int(material) if material.isdigit() else material
+        raw = raw_from_material(which, seed=args.seed or 0, rotation_deg=args.rotation, noise=args.noise,
                                 noise_seed=args.noise_seed)
     out = write_raw(raw, args.out)
     print(f"wrote {out}: raw 81x81 measurement of {raw.name} (noise {args.noise})")
@@ -102,13 +111,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     q = add_command(sub, "synth", "write a raw 81x81 measurement of a database material or a table",
                     "brdfval raw synth m076_fabric111 --out fabric111.raw.npz --noise 0.01 --noise-seed 3")
-    q.add_argument("material", nargs="?", default="m076_fabric111",
-                   help="database material: name or 1-based index (ignored with --table)")
+    q.add_argument("material", nargs="?", default=None,
+                   help=f"database material: name or 1-based index (default: {DEFAULT_ALIGNMENT_TEMPLATE}; "
+                        "not with --table)")
     q.add_argument("--table", help="BRDF table file to sample instead (.bin, .exr, ...)")
     q.add_argument("--out", required=True, help="raw file to write (.npz or .csv)")
-    q.add_argument("--seed", type=nonnegative_int, default=0, help="database seed")
+    q.add_argument("--seed", type=nonnegative_int, default=None,
+                   help="database seed (default: 0; not with --table)")
     q.add_argument("--rotation", type=finite_float, default=None,
-                   help="specimen rotation in degrees (default: the material's true rotation)")
+                   help="specimen rotation in degrees (default: the material's true rotation; not with "
+                        "--table)")
     q.add_argument("--noise", type=nonnegative_float, default=0.0, help="relative Gaussian measurement noise")
     q.add_argument("--noise-seed", type=nonnegative_int, default=None, help="seed of the noise")
     q.set_defaults(func=_raw_synth)
@@ -125,7 +137,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="table to write (.bin or .exr)")
     p.add_argument("--no-highlights", action="store_true",
                    help="skip the highlight-aware step (plain RBF interpolation)")
-    p.add_argument("--kernel", default="cubic", help="scipy RBFInterpolator kernel")
+    p.add_argument("--kernel", default="cubic", choices=RBF_KERNELS, metavar="KERNEL",
+                   help=f"scipy RBFInterpolator kernel: {', '.join(RBF_KERNELS)}")
     p.add_argument("--linear", action="store_true", help="interpolate values, not their logarithm")
     p.add_argument("--smoothing", type=nonnegative_float, default=0.0, help="RBF smoothing (0: exact)")
     p.add_argument("--no-reciprocal", action="store_true", help="do not enforce reciprocity first")

@@ -53,6 +53,7 @@ from brdfval.preprocessing.highlights import DEFAULT_THRESHOLD, highlight_nodes
 from brdfval.preprocessing.raw import RawMeasurement
 
 __all__ = [
+    "RBF_KERNELS",
     "RBFSettings",
     "DEFAULT_RBF",
     "torus_embedding",
@@ -62,6 +63,9 @@ __all__ = [
 ]
 
 _GRID_PHI = np.arange(N_PHI) * (2.0 * np.pi / N_PHI)
+#: The kernels of `scipy.interpolate.RBFInterpolator` (its documented list).
+RBF_KERNELS: tuple[str, ...] = ("cubic", "thin_plate_spline", "quintic", "linear", "multiquadric",
+                                "inverse_multiquadric", "inverse_quadratic", "gaussian")
 
 
 @dataclass(frozen=True)
@@ -97,6 +101,11 @@ class RBFSettings:
     degree: int | None = None
     smoothing: float = 0.0
     log: bool = True
+
+    def __post_init__(self) -> None:
+        # scipy's own ValueError would come from deep inside the resampling, as a bug would
+        if self.kernel not in RBF_KERNELS:
+            raise BRDFValueError(f"RBF kernel {self.kernel!r} is not one of {', '.join(RBF_KERNELS)}")
 
 
 DEFAULT_RBF = RBFSettings()

@@ -70,3 +70,36 @@ def test_help_has_examples(capsys):
         with pytest.raises(SystemExit):
             parser.parse_args(argv)
         assert "example:\n  brdfval " in capsys.readouterr().out
+
+
+def test_an_unknown_kernel_is_a_usage_error_not_a_bug(tmp_path, capsys, random_table):
+    """``--kernel foo`` ended in scipy's ValueError, printed as brdfval's "internal error" (70)."""
+    from brdfval.errors import BRDFValueError
+    from brdfval.preprocessing.resample import RBF_KERNELS, RBFSettings
+
+    raw_path = tmp_path / "t.npz"
+    write_brdf(random_table, tmp_path / "t.bin")
+    assert main(["raw", "synth", "--table", str(tmp_path / "t.bin"), "--out", str(raw_path)]) == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stop:
+        main(["resample", str(raw_path), "--out", str(tmp_path / "x.bin"), "--kernel", "foo"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "--kernel" in err and "'foo'" in err and "cubic" in err
+    assert not (tmp_path / "x.bin").exists()
+    with pytest.raises(BRDFValueError, match="kernel 'foo'"):
+        RBFSettings(kernel="foo")
+    assert "cubic" in RBF_KERNELS and "gaussian" in RBF_KERNELS
+
+
+@pytest.mark.parametrize("extra", [["--rotation", "45"], ["--seed", "3"], ["m033_fabric42"]])
+def test_raw_synth_of_a_table_refuses_the_material_options(tmp_path, capsys, random_table, extra):
+    """``raw synth --table t.bin --rotation 45`` wrote an unrotated measurement without a word:
+    the material, its seed and its rotation belong to database materials only."""
+    write_brdf(random_table, tmp_path / "t.bin")
+    out = tmp_path / "t.npz"
+    assert main(["raw", "synth", *extra, "--table", str(tmp_path / "t.bin"), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "--table" in err and (extra[0] if extra[0].startswith("--") else "m033_fabric42") in err
+    assert not out.exists()
+    assert main(["raw", "synth", "--table", str(tmp_path / "t.bin"), "--out", str(out)]) == 0
