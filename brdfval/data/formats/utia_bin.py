@@ -6,6 +6,7 @@ No header: 248,832 little-endian float64 values (1,990,656 bytes) in C order
 
 from __future__ import annotations
 
+import codecs
 import os
 from pathlib import Path
 
@@ -21,10 +22,32 @@ __all__ = ["BIN_SIZE", "BIN_FILE", "read_bin", "write_bin"]
 
 BIN_VALUES = int(np.prod(TABLE_SHAPE))
 BIN_SIZE = BIN_VALUES * 8
+
+
+def _text(head: bytes) -> bool:
+    """Whether ``head`` reads as text: UTF-8 (a sequence cut at the end allowed) of printable
+    characters, tabs and line ends. float64 values are not: zeros and the bytes of most numbers
+    are control or invalid characters."""
+    try:
+        text = codecs.getincrementaldecoder("utf-8")().decode(head, final=False)
+    except UnicodeDecodeError:
+        return False
+    return all(ch.isprintable() or ch in "\t\n\r" for ch in text)
+
+
+def _replaceable(head: bytes, size: int) -> bool:
+    if size > BIN_SIZE or sniff_format(head, json=False) is not None:
+        return False
+    # a whole-size file is a table whatever its bytes; a shorter one may be a damaged table or
+    # someone's notes: the notes are kept
+    return size == BIN_SIZE or not _text(head)
+
+
 #: What an existing file must be for `write_bin` to replace it: a headerless table, whole or cut
-#: short (a damaged one is rebuilt), never a file of a recognised other format or a larger one.
-BIN_FILE = FileKind("a UTIA .bin table (at most 1,990,656 bytes, no other format's header)",
-                    lambda head, size: size <= BIN_SIZE and sniff_format(head, json=False) is None)
+#: short (a damaged one is rebuilt), never a file of a recognised other format, a larger one or a
+#: shorter text file.
+BIN_FILE = FileKind("a UTIA .bin table (at most 1,990,656 bytes, no other format's header, not text)",
+                    _replaceable)
 
 
 def read_bin(path: str | os.PathLike[str], name: str | None = None) -> BRDFTable:

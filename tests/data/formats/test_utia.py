@@ -108,3 +108,28 @@ def test_atomic_writes_get_ordinary_permissions(tmp_path, random_table):
     finally:
         os.umask(umask)
     assert path.stat().st_mode & 0o777 == 0o644
+
+
+def test_a_bin_write_replaces_a_table_not_a_text_file(tmp_path, random_table):
+    """``brdfval convert a.exr notes.bin`` replaced a text file: a .bin has no magic number, and
+    any file up to the table's size counted as a (cut-short) table."""
+    from brdfval.errors import BRDFPathError
+
+    notes = tmp_path / "notes.bin"
+    notes.write_text("measurement log, 2026-12-24\nspecimen 3 rotated by 30 degrees\n")
+    before = notes.read_bytes()
+    with pytest.raises(BRDFPathError, match=r"notes\.bin: exists and is not a UTIA \.bin table"):
+        write_brdf(random_table, notes)
+    assert notes.read_bytes() == before
+    # still replaced: a table, whole or cut short (a damaged copy is rebuilt), of any values
+    # (a whole table whose first bytes happen to be printable: 0.25 repeated is b"\0..\xd0?")
+    cut = tmp_path / "cut.bin"
+    write_brdf(random_table, cut)
+    cut.write_bytes(cut.read_bytes()[:1000])
+    write_brdf(random_table, cut)
+    assert np.array_equal(read_brdf(cut).values, random_table.values)
+    printable = np.frombuffer(b"ABCDEFG?" * 248_832, dtype="<f8").reshape(3, 6, 48, 6, 48)
+    whole = tmp_path / "printable.bin"
+    whole.write_bytes(printable.tobytes())  # a whole-size table whose bytes are all text
+    write_brdf(random_table, whole)
+    assert np.array_equal(read_brdf(whole).values, random_table.values)
