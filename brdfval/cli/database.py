@@ -82,6 +82,8 @@ def _import(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Keys of a ``db list --json`` row: the built-in database's (true rotation, style) and an imported
+#: one's (rotation estimate against the template, source format); null where a database has none.
 _LIST_KEYS = (
     "index",
     "name",
@@ -90,10 +92,12 @@ _LIST_KEYS = (
     "highlights",
     "two_colors",
     "rotation_deg",
+    "rotation_estimate_deg",
     "rotation_symmetry_deg",
     "anisotropy_index",
     "template_candidate",
     "style",
+    "source_format",
 )
 
 

@@ -279,3 +279,19 @@ def test_sample_and_the_main_job_plan_take_an_imported_database(imported, tmp_pa
     plan = plan_main_job(tmp_path, db=imported)
     assert plan.db_dir == imported and plan.database is None
     assert set(plan.queries) <= set(load_database(imported).names) and len(plan.queries) == 9
+
+
+def test_db_list_json_of_an_imported_database_keeps_what_the_text_shows(imported, capsys):
+    """The JSON rows of an imported database held ``rotation_deg: null`` and ``style: null``
+    while the text list showed each material's rotation estimate and source format."""
+    assert main(["db", "list", "--db", str(imported)]) == 0
+    text = capsys.readouterr().out
+    assert main(["db", "list", "--db", str(imported), "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    entries = {m["name"]: m for m in json.loads((imported / "index.json").read_text())["materials"]}
+    for name, row in rows.items():
+        assert row["rotation_estimate_deg"] == entries[name]["rotation_estimate_deg"]
+        assert row["source_format"] == entries[name]["source_format"]
+        line = next(ln for ln in text.splitlines() if ln.startswith(name + " "))
+        assert f"{row['rotation_estimate_deg']:.2f}" in line and row["source_format"] in line
+    assert rows["glossy_red"]["source_format"] == "merl"
