@@ -33,11 +33,11 @@ from brdfval.data.albedo import albedo_summary
 from brdfval.data.continuation import DEFAULT_CONTINUATION
 from brdfval.data.database.anisotropy import anisotropy_index
 from brdfval.data.database.catalogue import CLASS_ORDER, GENERATOR_VERSION
-from brdfval.data.formats._atomic import write_text_atomic
+from brdfval.data.formats._atomic import ensure_folder, write_text_atomic
 from brdfval.data.formats.utia_bin import BIN_SIZE
 from brdfval.data.grid import TABLE_SHAPE
 from brdfval.data.table import BRDFTable, luminance
-from brdfval.errors import BRDFFormatError, BRDFValueError
+from brdfval.errors import BRDFFormatError, BRDFPathError, BRDFValueError
 
 __all__ = [
     "INDEX_FILE",
@@ -103,6 +103,8 @@ def prepare_folder(
     """
     manifest = folder / manifest_name
     index = folder / INDEX_FILE
+    if os.path.lexists(folder) and not folder.is_dir():
+        raise BRDFPathError(folder, "is a file, not a folder: a database is a folder (choose another --out)")
     if manifest.exists():
         _check_same(manifest, _read_json(manifest), wanted, keys)
     elif index.exists():
@@ -113,7 +115,7 @@ def prepare_folder(
             f"holds files but no {manifest_name}: not a folder this command made; "
             f"choose an empty or new folder ({redo_hint})",
         )
-    folder.mkdir(parents=True, exist_ok=True)
+    ensure_folder(folder)  # refuses, naming it, a file in the way
     if not manifest.exists():
         write_text_atomic(manifest, json.dumps(wanted, indent=2, sort_keys=True) + "\n")
 

@@ -132,3 +132,19 @@ def test_entry_point_runs_in_a_subprocess(db_dir):
     )
     assert result.returncode == 0, result.stderr
     assert [r["name"] for r in json.loads(result.stdout)] == NAMES
+
+
+@pytest.mark.parametrize("command", [["db", "synth", "--names", "m001_paper01", "--quiet"],
+                                     ["db", "import", "SRC", "--quiet"]])
+def test_a_database_out_that_is_a_file_is_refused_by_name(tmp_path, capsys, command):
+    """``--out`` naming a file ended in the bare OS message "Not a directory"."""
+    source = tmp_path / "m201_fabric01.bin"
+    write_brdf(synthesize_material("m001_paper01"), source)
+    notes = tmp_path / "notes.txt"
+    notes.write_text("keep me")
+    argv = [str(source) if a == "SRC" else a for a in command]
+    for out, where in ((notes, notes), (notes / "db", notes)):
+        assert main([*argv, "--out", str(out)]) == 1
+        err = capsys.readouterr().err
+        assert f"{where}: is a file, not a folder" in err, err
+        assert notes.read_text() == "keep me"
