@@ -53,9 +53,12 @@ def direction_to_index(theta_deg: ArrayLike, phi_deg: ArrayLike) -> tuple[NDArra
     """
     theta = np.asarray(theta_deg, dtype=float)
     phi = np.asarray(phi_deg, dtype=float)
-    if np.any(theta < -1e-9) or np.any(theta > THETAS_DEG[-1] + THETA_STEP_DEG / 2):
-        bad = theta[(theta < -1e-9) | (theta > THETAS_DEG[-1] + THETA_STEP_DEG / 2)]
-        raise ValueError(f"elevation {float(np.ravel(bad)[0])} deg is outside the grid [0, 82.5)")
+    # written so that NaN fails too; 82.5 itself would round (half to even) to a 7th row
+    outside = ~((theta >= -1e-9) & (theta < THETAS_DEG[-1] + THETA_STEP_DEG / 2))
+    if np.any(outside):
+        raise ValueError(f"elevation {float(np.ravel(theta[outside])[0])} deg is outside the grid [0, 82.5)")
+    if not np.all(np.isfinite(phi)):
+        raise ValueError(f"azimuth {float(np.ravel(phi[~np.isfinite(phi)])[0])} deg is not a finite angle")
     ti = np.rint(theta / THETA_STEP_DEG).astype(np.int64)
     pi = np.rint(np.mod(phi, 360.0) / PHI_STEP_DEG).astype(np.int64) % N_PHI
     pi = np.where(ti == 0, 0, pi)

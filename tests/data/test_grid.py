@@ -32,6 +32,13 @@ def test_direction_index_round_trip_and_wrap():
     assert (theta, phi) == (45.0, 15.0)
     with pytest.raises(ValueError, match="outside the grid"):
         grid.direction_to_index(85.0, 0.0)
+    # the boundary the message names: 82.5 rounded half to even gave theta index 6 of a 6-row grid
+    assert grid.direction_to_index(82.49, 0.0)[0] == 5
+    for theta in (82.5, float("nan"), -0.5):
+        with pytest.raises(ValueError, match=r"outside the grid \[0, 82\.5\)"):
+            grid.direction_to_index(theta, 0.0)
+    with pytest.raises(ValueError, match="azimuth nan deg is not a finite angle"):
+        grid.direction_to_index(30.0, float("nan"))
 
 
 def test_canonical_positions_merge_reciprocal_twins_and_theta0_copies():
