@@ -347,6 +347,7 @@ def import_collection(
         disable=not progress,
         dynamic_ncols=True,
     )
+    kept = 0
     try:
         for source in order:
             sha = _sha256(source.data_file)
@@ -354,9 +355,20 @@ def import_collection(
                 refresh_facts(folder / f"{source.name}.bin", _entry_path(folder, source.name))
                 if source.name == template:
                     template_table = read_brdf(folder / f"{source.name}.bin")
+                kept += 1
                 bar.update()
                 continue
-            table, how = _read(source)
+            try:
+                table, how = _read(source)
+            except BRDFFormatError as exc:
+                # the folder is made from exactly these sources (import.json): leaving the file
+                # out would be another import, so say how to use what is already there
+                raise BRDFFormatError(
+                    exc.path,
+                    f"{exc.problem}. Import stopped; the {kept} material(s) already imported into "
+                    f"{folder} are kept: repair or replace this file and rerun the same command "
+                    "to resume (without it, it is another set of sources: another --out folder)",
+                ) from exc
             table, clamped = table.clamped()
             if source.name == template:
                 template_table = table
@@ -380,6 +392,7 @@ def import_collection(
             entry = table_facts(path, entry)
             entry["anisotropy_index"] = entry["measured_anisotropy_index"]
             write_text_atomic(_entry_path(folder, source.name), json.dumps(entry, indent=1) + "\n")
+            kept += 1
             bar.update()
     finally:
         bar.close()

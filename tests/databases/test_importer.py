@@ -295,3 +295,25 @@ def test_db_list_json_of_an_imported_database_keeps_what_the_text_shows(imported
         line = next(ln for ln in text.splitlines() if ln.startswith(name + " "))
         assert f"{row['rotation_estimate_deg']:.2f}" in line and row["source_format"] in line
     assert rows["glossy_red"]["source_format"] == "merl"
+
+
+def test_a_bad_source_stops_the_import_saying_how_to_resume(sources, tmp_path):
+    """What was imported before a bad file is kept, and the error says how to use it: the folder
+    is made from exactly these sources, so the file must be repaired in place (leaving it out is
+    refused as another set of sources)."""
+    folder = tmp_path / "collection"
+    folder.mkdir()
+    good = sources["built"]["m019_fabric18"]
+    write_brdf(good, folder / "a_good.bin")
+    bad = folder / "b_bad.bin"
+    bad.write_bytes(b"\1" * 1000)
+    out = tmp_path / "db"
+    with pytest.raises(BRDFFormatError, match=r"b_bad\.bin: truncated.*1 material\(s\) already imported "
+                                              r"into .*db are kept.*repair or replace this file"):
+        import_collection([folder], out, progress=False)
+    assert (out / "a_good.bin").is_file() and not (out / "index.json").exists()
+    before = (out / "a_good.bin").stat().st_mtime_ns
+    write_brdf(good.scaled(0.5), bad)  # repaired in place: the rerun resumes
+    import_collection([folder], out, progress=False)
+    assert load_database(out).names == ["a_good", "b_bad"]
+    assert (out / "a_good.bin").stat().st_mtime_ns == before  # kept, not imported again
