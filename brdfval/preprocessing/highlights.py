@@ -146,8 +146,10 @@ def _ridge_ratios(c: NDArray, counts: NDArray, medians: NDArray, min_nodes: int)
     neighbours, but not against the next-but-one.
     """
     neighbour = np.max([np.roll(medians, k) for k in (-2, -1, 1, 2)], axis=0)
+    # a lit line between dark ones is a ridge of infinite contrast; a dark line between dark ones
+    # (0/0: a black or clipped region) is none
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(neighbour > 0, medians / neighbour, np.inf)
+        ratio = np.where(neighbour > 0, medians / neighbour, np.where(medians > 0, np.inf, 0.0))
     return np.where(counts >= min_nodes, ratio, 0.0)
 
 

@@ -94,3 +94,22 @@ def test_no_highlight_no_change():
     aware, added = resample_subspace(phi, phi, rgb, highlights=True)
     assert added == 0
     np.testing.assert_array_equal(plain, aware)
+
+
+def test_dark_lines_are_not_ridges():
+    """A line whose median and neighbours are all 0 had an infinite contrast (0/0 taken as a
+    ridge): an all-zero subspace got highlight nodes, and in a subspace whose far side is dark
+    (values 0 after dark-frame subtraction) the dark lines took both anisotropic slots from the
+    real highlight."""
+    phi = np.arange(24) * 15.0
+    pi, pv = np.meshgrid(np.radians(phi), np.radians(phi), indexing="ij")
+    zero = np.zeros((24, 24))
+    found = detect_highlights(np.radians(phi), np.radians(phi), zero)
+    assert not found.specular and not found.anisotropic
+    assert resample_subspace(phi, phi, np.zeros((24, 24, 3)), highlights=True)[1] == 0
+    lit = np.abs(wrap_angle(pi + pv - ANTI_C)) < np.radians(100.0)  # the far side dark
+    rgb = _subspace(pi, pv, specular=0.0) * lit[..., None]
+    found = detect_highlights(np.radians(phi), np.radians(phi), rgb[..., 1])
+    assert len(found.anisotropic) == 1
+    assert abs(float(wrap_angle(found.anisotropic[0] - ANTI_C))) < 1e-6
+    assert all(np.isfinite(found.contrast))
