@@ -183,7 +183,7 @@ def read_categories(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
     """``name -> {category[, anisotropy, highlights, two_colors]}`` from a categories CSV."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's "CSV UTF-8" starts with a BOM
     except FileNotFoundError:
         raise BRDFFormatError(path, "does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -474,7 +474,7 @@ def _read_npz(path: Path) -> RawMeasurement:
 
 def _read_csv(path: Path) -> RawMeasurement:
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet may add a BOM
     except UnicodeDecodeError:
         raise BRDFFormatError(path, "is not a text (CSV) file") from None
     if "\0" in text:

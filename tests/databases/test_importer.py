@@ -317,3 +317,13 @@ def test_a_bad_source_stops_the_import_saying_how_to_resume(sources, tmp_path):
     import_collection([folder], out, progress=False)
     assert load_database(out).names == ["a_good", "b_bad"]
     assert (out / "a_good.bin").stat().st_mtime_ns == before  # kept, not imported again
+
+
+def test_a_categories_file_saved_by_a_spreadsheet_is_read(tmp_path):
+    """Excel's "CSV UTF-8" starts with a byte-order mark (and ends lines with CRLF): it was refused
+    as "columns must be name,category..., got name,category" (the mark is invisible)."""
+    from brdfval.databases.importer import read_categories
+
+    path = tmp_path / "classes.csv"
+    path.write_bytes("\ufeffname,category,anisotropy\r\nm003_carpet01,carpet,weak\r\n".encode("utf-8"))
+    assert read_categories(path) == {"m003_carpet01": {"category": "carpet", "anisotropy": "weak"}}

@@ -265,3 +265,13 @@ def test_a_write_replaces_only_a_raw_file(tmp_path, raw, ext):
     empty.write_bytes(b"")
     write_raw(raw, empty)  # an empty file holds nothing to lose
     assert read_raw(empty).name == raw.name
+
+
+def test_a_csv_with_a_byte_order_mark_is_read(tmp_path, raw):
+    """A raw CSV re-saved by a spreadsheet ("CSV UTF-8": a byte-order mark) was refused."""
+    path = write_raw(raw, tmp_path / "m.csv")
+    saved = tmp_path / "saved.csv"
+    saved.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    back = read_raw(saved)
+    np.testing.assert_array_equal(back.rgb, raw.rgb)
+    assert back.name == raw.name
