@@ -279,3 +279,51 @@ def test_sample_and_the_main_job_plan_take_an_imported_database(imported, tmp_pa
     plan = plan_main_job(tmp_path, db=imported)
     assert plan.db_dir == imported and plan.database is None
     assert set(plan.queries) <= set(load_database(imported).names) and len(plan.queries) == 9
+
+
+def test_db_list_json_of_an_imported_database_keeps_what_the_text_shows(imported, capsys):
+    """The JSON rows of an imported database held ``rotation_deg: null`` and ``style: null``
+    while the text list showed each material's rotation estimate and source format."""
+    assert main(["db", "list", "--db", str(imported)]) == 0
+    text = capsys.readouterr().out
+    assert main(["db", "list", "--db", str(imported), "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    entries = {m["name"]: m for m in json.loads((imported / "index.json").read_text())["materials"]}
+    for name, row in rows.items():
+        assert row["rotation_estimate_deg"] == entries[name]["rotation_estimate_deg"]
+        assert row["source_format"] == entries[name]["source_format"]
+        line = next(ln for ln in text.splitlines() if ln.startswith(name + " "))
+        assert f"{row['rotation_estimate_deg']:.2f}" in line and row["source_format"] in line
+    assert rows["glossy_red"]["source_format"] == "merl"
+
+
+def test_a_bad_source_stops_the_import_saying_how_to_resume(sources, tmp_path):
+    """What was imported before a bad file is kept, and the error says how to use it: the folder
+    is made from exactly these sources, so the file must be repaired in place (leaving it out is
+    refused as another set of sources)."""
+    folder = tmp_path / "collection"
+    folder.mkdir()
+    good = sources["built"]["m019_fabric18"]
+    write_brdf(good, folder / "a_good.bin")
+    bad = folder / "b_bad.bin"
+    bad.write_bytes(b"\1" * 1000)
+    out = tmp_path / "db"
+    with pytest.raises(BRDFFormatError, match=r"b_bad\.bin: truncated.*1 material\(s\) already imported "
+                                              r"into .*db are kept.*repair or replace this file"):
+        import_collection([folder], out, progress=False)
+    assert (out / "a_good.bin").is_file() and not (out / "index.json").exists()
+    before = (out / "a_good.bin").stat().st_mtime_ns
+    write_brdf(good.scaled(0.5), bad)  # repaired in place: the rerun resumes
+    import_collection([folder], out, progress=False)
+    assert load_database(out).names == ["a_good", "b_bad"]
+    assert (out / "a_good.bin").stat().st_mtime_ns == before  # kept, not imported again
+
+
+def test_a_categories_file_saved_by_a_spreadsheet_is_read(tmp_path):
+    """Excel's "CSV UTF-8" starts with a byte-order mark (and ends lines with CRLF): it was refused
+    as "columns must be name,category..., got name,category" (the mark is invisible)."""
+    from brdfval.databases.importer import read_categories
+
+    path = tmp_path / "classes.csv"
+    path.write_bytes("\ufeffname,category,anisotropy\r\nm003_carpet01,carpet,weak\r\n".encode("utf-8"))
+    assert read_categories(path) == {"m003_carpet01": {"category": "carpet", "anisotropy": "weak"}}
