@@ -98,6 +98,7 @@ from brdfval.data.formats._atomic import ensure_folder, write_text_atomic
 from brdfval.data.formats._lock import LOCK_NAME, folder_lock
 from brdfval.data.formats._owned import read_marker, write_marker
 from brdfval.data.formats.pattern import read_pattern, write_pattern
+from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import instability, psnr
 from brdfval.errors import BRDFFormatError, BRDFPathError, BRDFValueError
 from brdfval.experiments.figures import write_figures
@@ -200,6 +201,7 @@ class RunStats:
     ``shared_executed`` counts the shared computations run now (one per producer, parameters and
     material, over its counts where the producer batches them: one Algorithm 1 run per material),
     ``shared_cached`` those whose patterns were all stored already.
+    ``interrupted``: the run was stopped (Ctrl-C) and wrote its outputs as a partial run.
     ``shared_seconds`` is the wall time until the last shared pattern was stored (0 when none was
     computed) and ``task_seconds`` the rest of the run: with the ``graph`` schedule per-material
     tasks run during the first part too. ``shared_work_seconds`` and ``task_work_seconds`` are
@@ -224,6 +226,7 @@ class RunStats:
     units: int = 0
     peak_rss_mib: dict[str, float] = field(default_factory=dict)
     executed_keys: list[str] = field(default_factory=list)
+    interrupted: bool = False
 
 
 def _sha(obj: Any) -> str:
@@ -771,12 +774,49 @@ def _planned_outputs(config: EvaluateConfig) -> set[str]:
     return {f for f in files if f} | _figure_outputs(counts)
 
 
+def _check_config(config: EvaluateConfig) -> None:
+    """Refuse, naming the value, a run that cannot start: before anything is created or written.
+
+    The database must open; methods, materials, schedule and granularity must be known; every
+    count must lie in 1..n_s (`N_RECIPROCAL_SAMPLES`: there are no more distinct samples to
+    choose); the cache folder must not be a file. A method's own lower bound of a count
+    (Algorithm 1's one sample per subspace, proposed1's initial samples) is its own and is
+    reported by its tasks.
+    """
+    if config.schedule not in SCHEDULES:
+        raise BRDFValueError(f"schedule {config.schedule!r} is not one of {', '.join(SCHEDULES)}")
+    if config.granularity not in GRANULARITIES:
+        raise BRDFValueError(f"granularity {config.granularity!r} is not one of {', '.join(GRANULARITIES)}")
+    unknown = [m for m in dict.fromkeys(config.methods) if m not in METHODS]
+    if unknown:
+        raise BRDFValueError(f"unknown method(s) {', '.join(unknown)}; known: {', '.join(METHODS)}")
+    if not list(config.methods) or not list(config.counts):
+        raise BRDFValueError("a run needs at least one method and one count")
+    for c in config.counts:
+        integer = isinstance(c, int | np.integer) and not isinstance(c, bool)
+        if not integer or not 1 <= int(c) <= N_RECIPROCAL_SAMPLES:
+            raise BRDFValueError(f"count {c!r} is not an integer in 1..{N_RECIPROCAL_SAMPLES} (the number of "
+                                 "distinct reciprocal samples)")
+    db_path = str(Path(config.db).expanduser().resolve())
+    db = _database(db_path)
+    if config.materials is not None:
+        missing = [m for m in config.materials if m not in db]
+        if missing:
+            raise BRDFValueError(f"material(s) {', '.join(missing[:5])} are not in the database at {db_path}")
+    if config.cache is not None:
+        cache = Path(config.cache).expanduser()
+        if os.path.lexists(cache) and not cache.is_dir():
+            raise BRDFPathError(cache, "is not a folder: --cache names the folder of the task records and "
+                                       "shared patterns")
+
+
 def _holding_results_folder(fn: Callable[..., RunStats]) -> Callable[..., RunStats]:
     """Run ``fn(config, ...)`` holding the lock of ``config.out``, its outputs listed in its marker first."""
 
     @functools.wraps(fn)
     def wrapper(config: EvaluateConfig, *args: Any, **kwargs: Any) -> RunStats:
         out = Path(config.out).expanduser()
+        _check_config(config)  # a refused run creates nothing: not even the folder or its lock
         if out.is_dir():
             _claim_results_folder(out)  # refuse a foreign folder before writing even the lock file
         ensure_folder(out)
@@ -870,6 +910,7 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
                  position=0),
             tqdm(total=len(todo), desc=f"evaluate ({executor.description})", unit="task",
                  disable=not progress, position=1)]
+    interrupted = False
     try:
         for node, result in _run_graph(executor, nodes, order, prepare):
             if not node.tasks:
@@ -888,6 +929,11 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
                 stats.failed += rec["status"] != "ok"
                 stats.task_work_seconds += float(rec.get("wall_seconds", 0.0))
             bars[1].update(len(result["records"]))
+    except KeyboardInterrupt:
+        # Ctrl-C: the folder is made to describe this run (its finished tasks, the rest listed as
+        # missing) before the interruption goes on, so that its summary never names an earlier run
+        # whose patterns this one has begun to replace
+        interrupted = True
     finally:
         for bar in bars:
             bar.close()
@@ -900,7 +946,10 @@ def run_evaluate(config: EvaluateConfig, progress: bool = True, max_tasks: int |
         if rec is not None and rec.get("key") == t["key"]:
             records[t["key"]] = rec
     stats.wall_seconds = time.perf_counter() - t_start
+    stats.interrupted = interrupted
     _write_outputs(out, tasks, records, info, shared_failed, stats)
+    if interrupted:
+        raise KeyboardInterrupt
     return stats
 
 
@@ -1024,7 +1073,8 @@ def _write_outputs(out: Path, tasks: list[dict], records: dict[str, dict], info:
                 "task_seconds": round(stats.task_seconds, 3),
                 "shared_work_seconds": round(stats.shared_work_seconds, 3),
                 "task_work_seconds": round(stats.task_work_seconds, 3),
-                "slots": stats.slots, "units": stats.units, "peak_rss_mib": stats.peak_rss_mib},
+                "slots": stats.slots, "units": stats.units, "peak_rss_mib": stats.peak_rss_mib,
+                "interrupted": stats.interrupted},
         "provenance": _provenance(Path(info["db_path"]), info["n_db"], info["digest"]),
     }
     summary["statistics"], comparisons = paired_statistics(rows, info["methods"], info["counts"])

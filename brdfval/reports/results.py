@@ -8,6 +8,7 @@ count), ``summary.json`` (means, instability, provenance, completeness), ``patte
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -15,7 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from brdfval.data.formats._owned import read_marker
 from brdfval.errors import BRDFFormatError
+from brdfval.experiments.evaluate import RESULTS_FORMAT, RESULTS_MARKER
 
 __all__ = ["ExperimentResults", "ResultRow", "load_results"]
 
@@ -98,13 +101,59 @@ def _float(value: str) -> float:
         return float("nan")
 
 
+def _check_summary(path: Path, summary: Any) -> None:
+    """Refuse a ``summary.json`` that is not the object evaluate writes, naming the entry."""
+    if not isinstance(summary, dict):
+        raise BRDFFormatError(path, f"is not a results summary (a JSON {type(summary).__name__}, not an "
+                                    "object)")
+    for key in ("methods", "counts", "materials"):
+        value = summary.get(key)
+        names = isinstance(value, list) and all(isinstance(x, str | int) for x in value)
+        if value is not None and not names:
+            raise BRDFFormatError(path, f"entry {key!r} is not a list of names or counts")
+    for c in summary.get("counts") or []:
+        if isinstance(c, bool) or not str(c).lstrip("-").isdigit():
+            raise BRDFFormatError(path, f"entry 'counts' holds {c!r}, which is not a sample count")
+    for key in ("mean_psnr", "instability", "mean_seconds"):
+        table = summary.get(key)
+        if table is None:
+            continue
+        if not (isinstance(table, dict) and all(isinstance(v, dict) for v in table.values())):
+            raise BRDFFormatError(path, f"entry {key!r} is not a table of methods by count")
+        for method, per in table.items():
+            for count, v in per.items():
+                if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+                    raise BRDFFormatError(path, f"entry {key!r} of {method} at {count} is {v!r}, not a "
+                                                "number")
+
+
+def _refuse_unfinished_run(folder: Path, summary: dict[str, Any]) -> None:
+    """Refuse a folder an evaluate run has begun to rewrite and not finished.
+
+    ``brdfval evaluate`` writes its marker without a run id when it starts and with its run id
+    when its outputs are complete (partial or not); a marker whose run id is not the summary's
+    means a run is still going on there or was killed, and its patterns may already be the new
+    run's while the summary still describes the old one: a report would mix the two.
+    """
+    marker = read_marker(folder / RESULTS_MARKER, RESULTS_FORMAT)
+    if marker is None:  # a folder of a brdfval before the marker
+        return
+    if marker.get("run_id") != summary.get("run_id"):
+        raise BRDFFormatError(
+            folder, f"a `brdfval evaluate` run into this folder has not finished (it is still running, or "
+                    f"was killed): summary.json is of run {summary.get('run_id', '?')}, and the new run may "
+                    "have replaced some of its patterns; run `brdfval evaluate` into it again to the end (an "
+                    "interrupted command resumes where it stopped) before making a report")
+
+
 def load_results(path: str | os.PathLike[str]) -> ExperimentResults:
     """Load and check an experiment folder.
 
     Raises
     ------
     BRDFFormatError
-        When ``summary.json`` or ``results.csv`` is missing or malformed, or when the two describe
+        When ``summary.json`` or ``results.csv`` is missing, malformed or truncated, when an
+        evaluate run into the folder has not finished, or when the two files describe
         different runs (methods, counts or materials in one that the other does not list), so that
         results of different runs are never silently mixed in one report.
     """
@@ -118,15 +167,32 @@ def load_results(path: str | os.PathLike[str]) -> ExperimentResults:
             raise BRDFFormatError(needed, "is missing: not a complete results folder")
     try:
         summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise BRDFFormatError(summary_path, f"is not valid JSON ({exc})") from exc
+    _check_summary(summary_path, summary)
+    _refuse_unfinished_run(folder, summary)
+    try:
+        text = csv_path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise BRDFFormatError(csv_path, f"is not a UTF-8 text file ({exc.reason} at byte "
+                                        f"{exc.start})") from exc
+    if text and not text.endswith("\n"):
+        # evaluate ends every row with a newline: a file without one was cut short, and its last
+        # row may hold a number cut in the middle
+        raise BRDFFormatError(csv_path, "ends in the middle of a row: the file is truncated (run "
+                                        "`brdfval evaluate` again to rewrite it)")
     rows: list[ResultRow] = []
-    with csv_path.open(newline="", encoding="utf-8") as fh:
+    with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
         missing_cols = [c for c in _REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]
         if missing_cols:
             raise BRDFFormatError(csv_path, f"lacks the columns {', '.join(missing_cols)}")
         for line, rec in enumerate(reader, start=2):
+            if None in rec or None in rec.values():
+                n = len([v for k, v in rec.items() if k is not None and v is not None])
+                n += len(rec.get(None) or [])
+                raise BRDFFormatError(csv_path, f"line {line} has {n} fields where the header has "
+                                                f"{len(reader.fieldnames)}: a damaged or truncated row")
             try:
                 count = int(rec["count"])
             except ValueError as exc:
@@ -154,7 +220,7 @@ def load_results(path: str | os.PathLike[str]) -> ExperimentResults:
         listed = summary.get(key)
         if listed is None:
             continue
-        listed_set = {int(x) for x in listed} if key == "counts" else set(listed)
+        listed_set = {int(x) for x in listed} if key == "counts" else {str(x) for x in listed}
         extra = values - listed_set
         if extra:
             raise BRDFFormatError(
