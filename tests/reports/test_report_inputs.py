@@ -1,0 +1,47 @@
+"""Damaged results folders: one error naming the file and the fault, never an internal error or a
+silently read number (found by the audit of 2026-12-24: a truncated ``results.csv`` row was an
+internal ``TypeError`` or, cut inside its last field, read as a result with status ``ok``)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from brdfval.cli import main
+from brdfval.errors import BRDFFormatError
+from brdfval.reports import load_results
+
+
+def test_a_results_csv_cut_inside_a_row_is_refused(results_copy):
+    path = results_copy / "results.csv"
+    text = path.read_text()
+    cut = text.rstrip("\n").rfind(",ok,")  # inside the last row's psnr or seconds
+    path.write_text(text[: cut - 3])
+    with pytest.raises(BRDFFormatError, match="truncated") as info:
+        load_results(results_copy)
+    assert str(path) in str(info.value)
+
+
+def test_a_short_row_is_refused_naming_its_line(results_copy):
+    path = results_copy / "results.csv"
+    lines = path.read_text().splitlines()
+    lines[2] = ",".join(lines[2].split(",")[:3])
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(BRDFFormatError, match="line 3 has 3 fields where the header has 8"):
+        load_results(results_copy)
+
+
+@pytest.mark.parametrize("damage, text", [
+    (lambda s: [1, 2], "a JSON list, not an object"),
+    (lambda s: {**s, "counts": ["x"]}, "'counts' holds 'x'"),
+    (lambda s: {**s, "methods": "adaptive"}, "'methods' is not a list"),
+    (lambda s: {**s, "mean_psnr": {"adaptive": {"150": "high"}}}, "'mean_psnr' of adaptive at 150"),
+])
+def test_a_malformed_summary_is_one_error_on_the_command_line(results_copy, tmp_path, capsys, damage, text):
+    path = results_copy / "summary.json"
+    path.write_text(json.dumps(damage(json.loads(path.read_text()))))
+    assert main(["report", "--results", str(results_copy), "--out", str(tmp_path / "r"), "--no-render"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "internal error" not in err[0] and text in err[0] and str(path) in err[0]
+    assert not (tmp_path / "r").exists()
