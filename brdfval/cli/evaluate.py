@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_int, positive_int
-from brdfval.cli.sampling import add_method_options, method_options
+from brdfval.cli.sampling import add_method_options, method_options, sample_count
 from brdfval.databases import default_database
 from brdfval.experiments.evaluate import (
     GRANULARITIES,
@@ -20,7 +21,7 @@ from brdfval.experiments.evaluate import (
 )
 from brdfval.sampling import METHODS, PAPER_COUNTS, default_methods
 
-__all__ = ["register"]
+__all__ = ["register", "failure_lines"]
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -41,7 +42,27 @@ def _evaluate(args: argparse.Namespace) -> int:
     print(format_results_table(summary))
     print(format_recommendations(summary))
     print(f"results in {args.out}")
+    for line in failure_lines(summary):
+        print(f"brdfval evaluate: {line}", file=sys.stderr)
     return 0 if summary["complete"] else 1
+
+
+def failure_lines(summary: dict, limit: int = 5) -> list[str]:
+    """What failed, said where the user looks (not only in ``summary.json``): each distinct error
+    once, with the tasks it stopped (a count out of a method's range fails every task of it)."""
+    by_error: dict[str, list[str]] = {}
+    for f in summary.get("failed") or []:
+        by_error.setdefault(str(f.get("error", "")), []).append(f"{f['method']} {f['count']} {f['material']}")
+    lines = []
+    for error, tasks in list(by_error.items())[:limit]:
+        more = f" and {len(tasks) - 1} more" if len(tasks) > 1 else ""
+        lines.append(f"failed: {tasks[0]}{more}: {' '.join(error.split())}")
+    if len(by_error) > limit:
+        lines.append(f"... and {len(by_error) - limit} more distinct errors (summary.json's \"failed\")")
+    missing = summary.get("missing") or []
+    if missing:
+        lines.append(f"{len(missing)} tasks not run (listed in summary.json's \"missing\")")
+    return lines
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -65,7 +86,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--db", default=None, help="database folder (default: the built-in database)")
     p.add_argument("--methods", nargs="+", default=list(default_methods()), choices=tuple(METHODS),
                    metavar="METHOD", help="methods to compare")
-    p.add_argument("--counts", nargs="+", type=positive_int, default=list(PAPER_COUNTS), help="sample counts")
+    p.add_argument("--counts", nargs="+", type=sample_count, default=list(PAPER_COUNTS), help="sample counts")
     p.add_argument("--materials", nargs="+", default=None, help="query materials (default: all)")
     p.add_argument("--out", required=True, help="results folder")
     p.add_argument("--cache", default=None, metavar="DIR",

@@ -17,6 +17,7 @@ from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_float, nonnegative_int, number_at_least, positive_int
 from brdfval.data.database import load_database
 from brdfval.data.formats import read_brdf, read_pattern, write_brdf, write_pattern
+from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import CHANNEL_HANDLING, psnr
 from brdfval.databases import default_database
 from brdfval.errors import BRDFValueError
@@ -34,7 +35,16 @@ from brdfval.sampling.method import (
 from brdfval.sampling.registry import open_resources
 from brdfval.sampling.resources import Resources
 
-__all__ = ["register", "pattern_paths", "load_db", "add_method_options", "method_options"]
+__all__ = ["register", "pattern_paths", "load_db", "add_method_options", "method_options", "sample_count"]
+
+
+def sample_count(text: str) -> int:
+    """A sample count: an integer in 1..n_s (29,161 distinct reciprocal samples, nothing more to choose)."""
+    value = positive_int(text)
+    if value > N_RECIPROCAL_SAMPLES:
+        raise argparse.ArgumentTypeError(f"expected a sample count of at most {N_RECIPROCAL_SAMPLES} (the "
+                                         f"distinct reciprocal samples), got {text!r}")
+    return value
 
 
 def pattern_paths(out: str, counts: list[int]) -> list[Path]:
@@ -196,7 +206,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "written.\n\nmethods (kind, what):\n" + _method_list(),
     )
     p.add_argument("--method", choices=tuple(METHODS), required=True)
-    p.add_argument("--count", type=positive_int, nargs="+", default=list(PAPER_COUNTS),
+    p.add_argument("--count", type=sample_count, nargs="+", default=list(PAPER_COUNTS),
                    help="sample count(s)")
     p.add_argument("--brdf", help="the material to sample (.bin, .exr, ...)")
     p.add_argument("--db", help="database folder (default: the built-in database)")

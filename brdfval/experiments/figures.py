@@ -95,7 +95,8 @@ def write_figures(results_dir: str | Path, rows: list[dict[str, Any]], summary: 
     b.set_title("(b) instability IS")
     for ax in (a, b):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # a run with no result has no line (and no legend)
+            ax.legend(fontsize=7)
     _save(fig, out, "fig7")
     plt.close(fig)
     return written + [out / "fig7.png", out / "fig7.svg"]
