@@ -647,6 +647,11 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
                               "shared": sorted({job_of[a] for a in artefacts}),
                               "record_path": str(cache / "tasks" / f"{key}.json"),
                               "pattern_path": str(out / "patterns" / name / str(c) / f"{m}.json")})
+    damaged = [e for e in (store.damaged(a) for a in job_of) if e is not None]
+    if damaged:  # every task reading it would fail, on every rerun: said once, before any work
+        more = (f" ({len(damaged) - 1} more: {', '.join(e.path for e in damaged[1:4])}"
+                f"{', ...' if len(damaged) > 4 else ''})") if len(damaged) > 1 else ""
+        raise BRDFFormatError(damaged[0].path, damaged[0].problem + more)
     shared = sorted(jobs.values(), key=lambda j: j["per_material"])  # database-wide ones take longest
     # material by material, every method at a count before the next: an interrupted run leaves
     # complete comparisons for the materials it reached

@@ -68,6 +68,7 @@ __all__ = [
     "code_manifest",
     "content_key",
     "database_digest",
+    "damaged_entry",
     "default_store_root",
     "module_closure",
     "clear_identity_cache",
@@ -219,6 +220,13 @@ def clear_identity_cache() -> None:
 # --- the store -------------------------------------------------------------------------------------
 
 
+def damaged_entry(path: str | os.PathLike[str], problem: str) -> BRDFFormatError:
+    """The error of a damaged stored pattern: what is wrong and what to do (it is never replaced
+    without asking: the store overwrites only files of the kind it writes)."""
+    return BRDFFormatError(path, f"{problem}: a damaged entry of the pattern cache; remove the file and run "
+                                 "again to compute it anew")
+
+
 class ArtefactStore:
     """Shared patterns on disk, each under its content key (see the module docstring).
 
@@ -306,9 +314,25 @@ class ArtefactStore:
         return self.path(artefact).is_file()
 
     def load(self, artefact: Artefact) -> SamplingPattern:
-        pattern = read_pattern(self.path(artefact))
+        """The stored pattern; a damaged file is one error naming it and the way out."""
+        path = self.path(artefact)
+        try:
+            pattern = read_pattern(path)
+        except BRDFFormatError as exc:
+            raise damaged_entry(path, exc.problem) from exc
         self.hits += 1
         return pattern
+
+    def damaged(self, artefact: Artefact) -> BRDFFormatError | None:
+        """The error of a stored file of ``artefact`` that cannot be read (None: absent or sound)."""
+        path = self.path(artefact)
+        if not path.is_file():
+            return None
+        try:
+            read_pattern(path)
+        except BRDFFormatError as exc:
+            return damaged_entry(path, exc.problem)
+        return None
 
     def save(self, artefact: Artefact, pattern: SamplingPattern) -> Path:
         """Store ``pattern`` as ``artefact`` (atomically), with the folder's ``key.json``."""

@@ -105,3 +105,21 @@ def test_a_report_refuses_a_folder_whose_run_has_not_finished(db, tmp_path):
     (out / RESULTS_MARKER).write_text(json.dumps(marker))
     with pytest.raises(BRDFFormatError, match="has not finished"):
         load_results(out)
+
+
+def test_a_damaged_shared_pattern_is_named_once_before_any_work(db, tmp_path):
+    out = tmp_path / "out"
+    run_evaluate(_config(db, out), progress=False)
+    before = (out / "results.csv").read_text()
+    damaged = sorted((out / "cache" / "adaptive").rglob(f"{DB_NAMES[1]}.*.json"))[0]
+    damaged.write_text(damaged.read_text()[:60])  # a disk that filled, a copy cut short
+    for record in (out / "cache" / "tasks").glob("*.json"):
+        record.unlink()  # the tasks must run again and read it
+    with pytest.raises(BRDFFormatError, match="damaged entry of the pattern cache; remove the file") as info:
+        run_evaluate(_config(db, out), progress=False)
+    assert info.value.path == str(damaged)
+    assert (out / "results.csv").read_text() == before  # nothing lost, nothing replaced
+    damaged.unlink()
+    run_evaluate(_config(db, out), progress=False)
+    rows = lambda text: sorted(line.split(",")[:5] for line in text.splitlines())  # noqa: E731
+    assert rows((out / "results.csv").read_text()) == rows(before)
