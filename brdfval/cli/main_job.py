@@ -41,9 +41,10 @@ from brdfval.data.database.store import BUILD_MANIFEST, read_json_object
 from brdfval.data.database.summary import format_summary
 from brdfval.databases import build_database
 from brdfval.databases.build import ENTRIES_DIR, build_manifest
-from brdfval.errors import BRDFFormatError
+from brdfval.errors import BRDFFormatError, BRDFPathError
 from brdfval.experiments.evaluate import EvaluateConfig, format_results_table, run_evaluate
 from brdfval.reports import build_report
+from brdfval.reports.report import report_folder_problem
 from brdfval.sampling import METHODS
 
 __all__ = ["register", "run_main", "add_main_arguments", "MainJobPlan", "plan_main_job", "run_main_job",
@@ -226,6 +227,10 @@ def run_main_job(
     Path
         The report's ``index.html``.
     """
+    problem = report_folder_problem(plan.report_dir)
+    if problem:  # said before minutes of experiment, not after them
+        raise BRDFPathError(plan.report_dir, f"{problem}: the main job writes its report there and replaces "
+                                             "only a report folder it wrote; move this folder away first")
     foreign = is_foreign(plan.db_dir)
     if not foreign:
         if plan.database is not None:

@@ -55,6 +55,7 @@ from brdfval.experiments.evaluate import RESULTS_FORMAT, RESULTS_MARKER, paired_
 from brdfval.experiments.significance import ALL
 from brdfval.imaging import write_png
 from brdfval.rendering import compare as rendering_compare
+from brdfval.rendering.scenes import scene_path
 from brdfval.reports.images import mosaic_image, pattern_image
 from brdfval.reports.results import ExperimentResults, load_results
 from brdfval.sampling import METHODS
@@ -487,6 +488,9 @@ def build_report(
     detail_count = count if count is not None else choose_detail_count(counts)
     if detail_count not in counts:
         raise BRDFValueError(f"count {detail_count} was not run; the run has counts {counts}")
+    if render:  # a misspelt scene is refused before any reconstruction is made or rendered
+        for scene in scenes:
+            scene_path(scene)
     chosen = list(materials) if materials else _spread_over_categories(results, max_materials)
     unknown = [m for m in chosen if m not in results.materials or m not in db]
     if unknown:
@@ -568,10 +572,21 @@ def _run_figures(results_dir: Path) -> list[Path]:
     """The PNG figures of the run: those its results marker lists (all in ``figures/`` without one)."""
     marker = read_marker(results_dir / RESULTS_MARKER, RESULTS_FORMAT)
     if marker is None:
-        return sorted((results_dir / "figures").glob("*.png"))
+        return sorted((results_dir / "figures").glob("*.png"), key=_figure_order)
     listed = [f for f in marker.get("files") or [] if isinstance(f, str)]
-    return [results_dir / f for f in sorted(listed)
-            if f.startswith("figures/") and f.endswith(".png") and (results_dir / f).is_file()]
+    return sorted((results_dir / f for f in listed
+                   if f.startswith("figures/") and f.endswith(".png") and (results_dir / f).is_file()),
+                  key=_figure_order)
+
+
+def _figure_order(path: Path) -> tuple:
+    """Figure 6 by increasing count (``fig6_297`` before ``fig6_1438``, which a name sort inverts),
+    then Figure 7, then anything else by name."""
+    stem = path.stem
+    count = stem.removeprefix("fig6_")
+    if stem.startswith("fig6_") and count.isdigit():
+        return (0, int(count), stem)
+    return (1 if stem == "fig7" else 2, 0, stem)
 
 
 def _describe_db(db: Any) -> str:
@@ -583,7 +598,8 @@ def _figure_caption(stem: str) -> str:
     if stem.startswith("fig6"):
         count = stem.split("_")[-1]
         return (f"Figure 6 analogue: PSNR of every material at {count} samples, materials sorted by the "
-                "PSNR of adaptive sampling; marker shapes show categories.")
+                "PSNR of adaptive sampling; the coloured squares along the bottom show each material's "
+                "category.")
     if stem.startswith("fig7"):
         return "Figure 7 analogue: (a) mean PSNR and (b) instability IS versus sample count."
     return stem.replace("_", " ")

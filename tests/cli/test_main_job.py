@@ -96,3 +96,27 @@ def test_cache_option_reaches_the_experiment(source, tmp_path, monkeypatch):
     assert cli_main(["evaluate", "--db", str(source), "--out", str(tmp_path / "out"), "--cache",
                      str(tmp_path / "c2"), "--quiet"]) != 0  # the stand-in's error, after the config
     assert seen == [str(tmp_path / "shared"), None, str(tmp_path / "c2")]
+
+
+def test_a_report_folder_it_cannot_replace_is_refused_before_the_experiment(source, tmp_path, monkeypatch):
+    """Found by the audit of 2026-12-24: the main job refused a foreign reports/main/ only after its
+    minutes of experiment."""
+    import dataclasses
+
+    from brdfval.cli import main_job
+    from brdfval.errors import BRDFPathError
+
+    def no_experiment(*args, **kwargs):
+        raise AssertionError("the experiment ran although its report could not be written")
+
+    monkeypatch.setattr(main_job, "run_evaluate", no_experiment)
+    monkeypatch.setattr(main_job, "build_database", no_experiment)
+    plan = dataclasses.replace(plan_main_job(tmp_path), queries=tuple(NAMES), database=tuple(NAMES),
+                               db_dir=source)
+    plan.report_dir.mkdir(parents=True)
+    (plan.report_dir / "notes.txt").write_text("mine")
+    with pytest.raises(BRDFPathError, match="reports/main: is not a brdfval report folder") as info:
+        main_job.run_main_job(plan, workers=1, progress=False, source=source)
+    assert "move this folder away" in str(info.value)
+    assert (plan.report_dir / "notes.txt").read_text() == "mine"
+    assert not plan.results_dir.exists()

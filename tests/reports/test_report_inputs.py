@@ -45,3 +45,38 @@ def test_a_malformed_summary_is_one_error_on_the_command_line(results_copy, tmp_
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "internal error" not in err[0] and text in err[0] and str(path) in err[0]
     assert not (tmp_path / "r").exists()
+
+
+def test_figures_come_in_increasing_count_with_a_true_caption(results_copy, small_db, tmp_path):
+    from brdfval.data.database import load_database
+    from brdfval.reports import build_report
+    from brdfval.reports.browser import check_page
+
+    index = build_report(results_copy, tmp_path / "r", db=load_database(small_db, build=False), render=False,
+                         progress=False)
+    page = check_page(index)
+    figures = [img["src"] for img in page.images if img["src"].startswith("assets/fig")]
+    assert figures == ["assets/fig6_150.png", "assets/fig6_297.png", "assets/fig7.png"]
+    assert "marker shapes" not in page.text and "coloured squares along the bottom" in page.text
+
+
+def test_figure_6_of_297_comes_before_that_of_1438(tmp_path):
+    from brdfval.reports.report import _run_figures
+
+    (tmp_path / "figures").mkdir()
+    for stem in ("fig7", "fig6_1438", "fig6_297", "fig6_2007", "fig6_466"):
+        (tmp_path / "figures" / f"{stem}.png").write_bytes(b"png")
+    assert [p.stem for p in _run_figures(tmp_path)] == ["fig6_297", "fig6_466", "fig6_1438", "fig6_2007",
+                                                        "fig7"]
+
+
+def test_a_misspelt_scene_is_refused_before_any_rendering(results_copy, tmp_path, monkeypatch, capsys):
+    def no_reconstruction(*args, **kwargs):
+        raise AssertionError("a reconstruction was made before the scene was checked")
+
+    monkeypatch.setattr("brdfval.reports.report.reconstruct_result", no_reconstruction)
+    assert main(["report", "--results", str(results_copy), "--out", str(tmp_path / "r"), "--scenes",
+                 "sphere", "spehre"]) == 1
+    err = capsys.readouterr().err
+    assert "scene 'spehre' is neither a bundled scene" in err and "internal" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
