@@ -21,7 +21,10 @@ query out, and which shared patterns it reads. Output folder::
 
 One writer, and only this run's outputs: `run_evaluate` holds the folder's lock
 (`brdfval.data.formats._lock`) for the run, so a second ``evaluate --out`` of the folder is refused
-with the holder's pid. The folder carries `RESULTS_MARKER`, listing the pattern and figure files
+with the holder's pid; it holds its cache folder's lock too (``OUT/cache`` or ``cache``), so a
+second run sharing that cache is refused the same way instead of computing the same shared
+patterns again beside it (the lock is ``flock``: a killed run leaves none behind). The folder
+carries `RESULTS_MARKER`, listing the pattern and figure files
 evaluate wrote there (every file a run may write is listed before it is written); at the end of a
 run the listed files that are not this run's outputs (the figures and patterns of an earlier run
 with other counts, methods or materials, the pattern of a task that now failed) are removed, and
@@ -825,7 +828,11 @@ def _holding_results_folder(fn: Callable[..., RunStats]) -> Callable[..., RunSta
         if out.is_dir():
             _claim_results_folder(out)  # refuse a foreign folder before writing even the lock file
         ensure_folder(out)
-        with folder_lock(out, "brdfval evaluate"):
+        cache = Path(config.cache).expanduser() if config.cache is not None else out / "cache"
+        # the cache too has one writer: two runs sharing it would compute the same shared patterns
+        # twice (their writes are atomic, so only the work is lost); the default one is locked as
+        # well, since another run may name it with --cache
+        with folder_lock(out, "brdfval evaluate"), folder_lock(cache, "brdfval evaluate"):
             listed = _claim_results_folder(out) | _planned_outputs(config)
             write_marker(out / RESULTS_MARKER, RESULTS_FORMAT, files=sorted(listed))
             return fn(config, *args, **kwargs)

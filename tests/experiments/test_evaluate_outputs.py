@@ -8,6 +8,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -117,3 +118,35 @@ def test_a_second_evaluate_of_a_folder_is_refused_with_the_holders_pid(db, tmp_p
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(10)
     assert _run(db, out, counts=(150,)).failed == 0  # the killed holder's lock is gone with it
+
+
+def test_two_runs_sharing_a_cache_are_one_writer_at_a_time(db, tmp_path):
+    """Two real ``brdfval evaluate`` processes, other results folders, one ``--cache``: the second
+    is refused naming the first's pid (it would have computed the same shared patterns beside it);
+    once the first is gone (killed: flock leaves no stale lock), the second runs."""
+    cache = tmp_path / "shared-cache"
+    args = ["--db", str(db), "--methods", "adaptive", "proposed1", "--materials", *QUERIES, "--cache",
+            str(cache), "--workers", "1", "--quiet"]
+    first = subprocess.Popen([sys.executable, "-m", "brdfval", "evaluate", *args, "--counts", "150", "297",
+                              "466", "911", "--out", str(tmp_path / "a")], cwd=ROOT,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        from brdfval.data.formats._lock import lock_holder
+
+        deadline = time.monotonic() + 60
+        while (lock_holder(cache) or {}).get("pid") != first.pid:
+            assert first.poll() is None, first.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        second = subprocess.run([sys.executable, "-m", "brdfval", "evaluate", *args, "--counts", "150",
+                                 "--out", str(tmp_path / "b")], cwd=ROOT, capture_output=True, text=True,
+                                timeout=120)
+        assert first.poll() is None, "the first run ended before the second tried: the test proves nothing"
+        assert second.returncode == 1
+        assert f"{cache}: is in use by process {first.pid} (brdfval evaluate" in second.stderr
+        assert not (tmp_path / "b" / "summary.json").exists()
+    finally:
+        os.kill(first.pid, signal.SIGKILL)  # a killed holder: its lock goes with it (flock)
+        first.wait(10)
+    rc = main(["evaluate", *args, "--counts", "150", "--out", str(tmp_path / "b")])
+    assert rc == 0 and json.loads((tmp_path / "b" / "summary.json").read_text())["complete"]
