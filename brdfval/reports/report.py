@@ -59,6 +59,7 @@ from brdfval.rendering.scenes import scene_path
 from brdfval.reports.images import mosaic_image, pattern_image
 from brdfval.reports.results import ExperimentResults, load_results
 from brdfval.sampling import METHODS
+from brdfval.sampling.artefacts import database_digest
 
 __all__ = ["build_report", "is_ranked", "choose_detail_count", "replace_folder", "REPORT_MARKER",
            "report_folder_problem"]
@@ -481,9 +482,11 @@ def build_report(
     refuse_overlap(target, Path(results_dir), "--out", "--results")
     _refuse_unless_report(target)
     results = load_results(results_dir)
+    recorded = (results.summary.get("provenance") or {}).get("database") or {}
     if db is None:
-        db_path = (results.summary.get("provenance") or {}).get("database", {}).get("path")
+        db_path = recorded.get("path")
         db = load_database(db_path) if db_path and Path(db_path).is_dir() else default_database()
+    _refuse_other_database(db, recorded)
     counts = results.counts
     detail_count = count if count is not None else choose_detail_count(counts)
     if detail_count not in counts:
@@ -566,6 +569,21 @@ def build_report(
         raise
     (target / STAGING_MARKER).unlink(missing_ok=True)
     return target / "index.html"
+
+
+def _refuse_other_database(db: Any, recorded: dict[str, Any]) -> None:
+    """Refuse a database folder that is not the one the run was scored on (its ``index.json``
+    differs from the digest the run recorded): its tables would be the references, mosaics and
+    renderings of PSNR values computed against other tables."""
+    path, want = getattr(db, "path", None), recorded.get("index_sha256")
+    if path is None or not want or not Path(path).is_dir():
+        return
+    have = database_digest(path)
+    if have != want:
+        raise BRDFValueError(
+            f"the database at {path} is not the one the run was scored on (its index.json has SHA-256 "
+            f"{have[:16]}..., the run recorded {str(want)[:16]}... for {recorded.get('path', '?')}): give "
+            "--db the run's database")
 
 
 def _run_figures(results_dir: Path) -> list[Path]:

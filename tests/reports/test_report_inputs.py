@@ -80,3 +80,21 @@ def test_a_misspelt_scene_is_refused_before_any_rendering(results_copy, tmp_path
     err = capsys.readouterr().err
     assert "scene 'spehre' is neither a bundled scene" in err and "internal" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+
+
+def test_a_database_other_than_the_runs_is_refused(results_copy, small_db, tmp_path, capsys):
+    """Found by the audit of 2026-12-24: ``--db`` of another database (or the built-in one taken when
+    the run's had moved) gave references, mosaics and renderings of other tables than the PSNRs'."""
+    import shutil
+
+    from brdfval.databases import build_database
+
+    other = build_database(tmp_path / "other", names=["m009_fabric01", "m121_wood01"], progress=False)
+    assert main(["report", "--results", str(results_copy), "--db", str(other), "--out", str(tmp_path / "r"),
+                 "--no-render"]) == 1
+    err = capsys.readouterr().err
+    assert f"the database at {other} is not the one the run was scored on" in err and str(small_db) in err
+    assert not (tmp_path / "r").exists()
+    same = shutil.copytree(small_db, tmp_path / "copy")  # the same database elsewhere is the run's
+    assert main(["report", "--results", str(results_copy), "--db", str(same), "--out", str(tmp_path / "r"),
+                 "--no-render"]) == 0
