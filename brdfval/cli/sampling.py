@@ -17,6 +17,8 @@ from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_float, nonnegative_int, number_at_least, positive_int
 from brdfval.data.database import load_database
 from brdfval.data.formats import read_brdf, read_pattern, write_brdf, write_pattern
+from brdfval.data.formats._atomic import check_target
+from brdfval.data.formats.pattern import PATTERN_FILE
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import CHANNEL_HANDLING, psnr
 from brdfval.databases import default_database
@@ -134,6 +136,8 @@ def _sample(args: argparse.Namespace) -> int:
     parameters = _sample_parameters(method, args)
     counts = list(args.count)
     paths = pattern_paths(args.out, counts)
+    for path in paths:  # a folder or a foreign file in the way is refused before minutes of work
+        check_target(path, PATTERN_FILE)
     query = read_brdf(args.brdf, clamp_negatives=args.clamp) if args.brdf else None
     if query is None and method.kind != "fixed":
         raise BRDFValueError(f"--method {method.name} needs --brdf FILE (the material to sample)")

@@ -65,3 +65,28 @@ def test_default_counts_are_the_papers(capsys):
     text = capsys.readouterr().out
     assert "[297, 466, 911, 1438, 2007]" in text and "example:" in text
     assert [p.name for p in pattern_paths("x.json", [297, 466])] == ["x_297.json", "x_466.json"]
+
+
+@pytest.mark.parametrize("blocker", ["folder", "foreign file"])
+def test_an_out_in_the_way_is_refused_before_any_sampling(tmp_path, brdf_file, capsys, monkeypatch, blocker):
+    """Found by the audit of 2026-12-24: ``sample --out FOLDER`` was refused only once the pattern
+    was computed (minutes for global), and a file that is not a pattern likewise."""
+    from brdfval.sampling import adaptive
+
+    def no_sampling(*args, **kwargs):
+        raise AssertionError("the pattern was computed before --out was checked")
+
+    monkeypatch.setattr(adaptive.Algorithm1, "run", no_sampling, raising=False)
+    monkeypatch.setattr(adaptive.Algorithm1, "run_counts", no_sampling, raising=False)
+    monkeypatch.setattr(adaptive, "adaptive_patterns", no_sampling)
+    out = tmp_path / "p_{count}.json"
+    target = tmp_path / "p_120.json"
+    if blocker == "folder":
+        target.mkdir()
+    else:
+        target.write_text("my notes")
+    assert main(["sample", "--method", "adaptive", "--count", "60", "120", "--brdf", str(brdf_file),
+                 "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert str(target) in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "p_60.json").exists()
