@@ -71,7 +71,8 @@ def parse_subspace(text: str) -> tuple[int, int]:
     for x in parts:
         if x > 5:
             if x % 15 or x > 75:
-                raise argparse.ArgumentTypeError(f"elevation {x:g} is not one of 0, 15, ..., 75 degrees")
+                raise argparse.ArgumentTypeError(
+                    f"elevation {x:g} is neither an index 0..5 nor one of 0, 15, ..., 75 degrees")
             x = x / 15
         if x != int(x) or not 0 <= x <= 5:
             raise argparse.ArgumentTypeError(f"elevation index {x:g} is not in 0..5")

@@ -1,0 +1,25 @@
+"""``brdfval show --subspace``: an elevation that is neither an index nor a grid angle is named as such."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from brdfval.cli.show import parse_subspace
+
+
+def test_subspaces_by_index_or_degrees():
+    assert parse_subspace("4,4") == (4, 4) and parse_subspace("60,75") == (4, 5)
+    assert parse_subspace("0,15") == (0, 1)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("6,6", "elevation 6 is neither an index 0..5 nor one of 0, 15, ..., 75 degrees"),  # said: not a degree
+    ("61,60", "elevation 61 is neither an index 0..5 nor one of 0, 15, ..., 75 degrees"),
+    ("1.5,2", "elevation index 1.5 is not in 0..5"),
+    ("4", "is not TI,TV"),
+])
+def test_bad_subspaces_name_the_value(text, message):
+    with pytest.raises(argparse.ArgumentTypeError, match=message.replace(".", r"\.")):
+        parse_subspace(text)
