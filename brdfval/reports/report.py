@@ -55,9 +55,11 @@ from brdfval.experiments.evaluate import RESULTS_FORMAT, RESULTS_MARKER, paired_
 from brdfval.experiments.significance import ALL
 from brdfval.imaging import write_png
 from brdfval.rendering import compare as rendering_compare
+from brdfval.rendering.scenes import scene_path
 from brdfval.reports.images import mosaic_image, pattern_image
 from brdfval.reports.results import ExperimentResults, load_results
 from brdfval.sampling import METHODS
+from brdfval.sampling.artefacts import database_digest
 
 __all__ = ["build_report", "is_ranked", "choose_detail_count", "replace_folder", "REPORT_MARKER",
            "report_folder_problem"]
@@ -480,13 +482,18 @@ def build_report(
     refuse_overlap(target, Path(results_dir), "--out", "--results")
     _refuse_unless_report(target)
     results = load_results(results_dir)
+    recorded = (results.summary.get("provenance") or {}).get("database") or {}
     if db is None:
-        db_path = (results.summary.get("provenance") or {}).get("database", {}).get("path")
+        db_path = recorded.get("path")
         db = load_database(db_path) if db_path and Path(db_path).is_dir() else default_database()
+    _refuse_other_database(db, recorded)
     counts = results.counts
     detail_count = count if count is not None else choose_detail_count(counts)
     if detail_count not in counts:
         raise BRDFValueError(f"count {detail_count} was not run; the run has counts {counts}")
+    if render:  # a misspelt scene is refused before any reconstruction is made or rendered
+        for scene in scenes:
+            scene_path(scene)
     chosen = list(materials) if materials else _spread_over_categories(results, max_materials)
     unknown = [m for m in chosen if m not in results.materials or m not in db]
     if unknown:
@@ -564,14 +571,40 @@ def build_report(
     return target / "index.html"
 
 
+def _refuse_other_database(db: Any, recorded: dict[str, Any]) -> None:
+    """Refuse a database folder that is not the one the run was scored on (its ``index.json``
+    differs from the digest the run recorded): its tables would be the references, mosaics and
+    renderings of PSNR values computed against other tables."""
+    path, want = getattr(db, "path", None), recorded.get("index_sha256")
+    if path is None or not want or not Path(path).is_dir():
+        return
+    have = database_digest(path)
+    if have != want:
+        raise BRDFValueError(
+            f"the database at {path} is not the one the run was scored on (its index.json has SHA-256 "
+            f"{have[:16]}..., the run recorded {str(want)[:16]}... for {recorded.get('path', '?')}): give "
+            "--db the run's database")
+
+
 def _run_figures(results_dir: Path) -> list[Path]:
     """The PNG figures of the run: those its results marker lists (all in ``figures/`` without one)."""
     marker = read_marker(results_dir / RESULTS_MARKER, RESULTS_FORMAT)
     if marker is None:
-        return sorted((results_dir / "figures").glob("*.png"))
+        return sorted((results_dir / "figures").glob("*.png"), key=_figure_order)
     listed = [f for f in marker.get("files") or [] if isinstance(f, str)]
-    return [results_dir / f for f in sorted(listed)
-            if f.startswith("figures/") and f.endswith(".png") and (results_dir / f).is_file()]
+    return sorted((results_dir / f for f in listed
+                   if f.startswith("figures/") and f.endswith(".png") and (results_dir / f).is_file()),
+                  key=_figure_order)
+
+
+def _figure_order(path: Path) -> tuple:
+    """Figure 6 by increasing count (``fig6_297`` before ``fig6_1438``, which a name sort inverts),
+    then Figure 7, then anything else by name."""
+    stem = path.stem
+    count = stem.removeprefix("fig6_")
+    if stem.startswith("fig6_") and count.isdigit():
+        return (0, int(count), stem)
+    return (1 if stem == "fig7" else 2, 0, stem)
 
 
 def _describe_db(db: Any) -> str:
@@ -583,7 +616,8 @@ def _figure_caption(stem: str) -> str:
     if stem.startswith("fig6"):
         count = stem.split("_")[-1]
         return (f"Figure 6 analogue: PSNR of every material at {count} samples, materials sorted by the "
-                "PSNR of adaptive sampling; marker shapes show categories.")
+                "PSNR of adaptive sampling; the coloured squares along the bottom show each material's "
+                "category.")
     if stem.startswith("fig7"):
         return "Figure 7 analogue: (a) mean PSNR and (b) instability IS versus sample count."
     return stem.replace("_", " ")
