@@ -93,6 +93,19 @@ class UTIAPerformanceWarning(UserWarning):
     """The plugin runs in a scalar Mitsuba variant (Python per sample: very slow)."""
 
 
+def real_array(value: Any, what: str) -> np.ndarray:
+    """``value`` as a float32 numpy array; `BRDFValueError` for complex, text or object data.
+
+    A plain ``np.asarray(value, dtype=np.float32)`` would drop the imaginary part of a complex
+    array with a mere warning, and give a bare numpy message for anything else.
+    """
+    array = np.asarray(value)
+    if array.dtype.kind not in "biuf":
+        raise BRDFValueError(f"the utia BSDF's {what!r} must hold real numbers, got {array.dtype.name} "
+                             f"data of shape {array.shape}")
+    return np.ascontiguousarray(array, dtype=np.float32)
+
+
 def table_values(value: Any, mi: Any, what: str = "values") -> Any:
     """Table values given as a tensor, bitmap or array, as a ``mi.TensorXf`` of `TABLE_SHAPE`.
 
@@ -107,7 +120,9 @@ def table_values(value: Any, mi: Any, what: str = "values") -> Any:
         return mi.TensorXf(np.ascontiguousarray(array, dtype=np.float32))
     if not isinstance(value, mi.TensorXf):
         try:
-            value = mi.TensorXf(np.ascontiguousarray(np.asarray(value, dtype=np.float32)))
+            value = mi.TensorXf(real_array(value, what))
+        except BRDFValueError:
+            raise
         except (TypeError, ValueError) as exc:
             raise BRDFValueError(f"the utia BSDF's {what!r} must be a tensor, a bitmap or an array; "
                                  f"got {type(value).__name__}") from exc
@@ -158,24 +173,64 @@ class _Options:
     max_albedo: float
 
 
+def _number(props: Any, key: str, default: float) -> float:
+    """A numeric parameter; a dictionary or XML ``<string>`` may give it as text ("30")."""
+    value = props.get(key, default)
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        return float(value)
+    except (TypeError, ValueError):
+        raise BRDFValueError(f"utia BSDF: {key!r} must be a number, got {value!r}") from None
+
+
+def check_rotation(value: float) -> float:
+    """``rotation`` in degrees: any finite number (a NaN or infinite angle makes NaN images)."""
+    if not math.isfinite(value):
+        raise BRDFValueError(f"utia BSDF: 'rotation' must be a finite number (degrees), got {value}")
+    return value
+
+
+def check_scale(value: float) -> float:
+    """``scale``: finite and >= 0 (a negative factor would make negative radiance)."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise BRDFValueError(f"utia BSDF: 'scale' must be a finite number >= 0, got {value}")
+    return value
+
+
+_TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
+
+
+def _flag(props: Any, key: str) -> bool:
+    """A boolean parameter; text is read as XML's ``<boolean>`` reads it (``bool("false")`` is true)."""
+    value = props.get(key, False)
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, float)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in _TRUE + _FALSE:
+        return value.strip().lower() in _TRUE
+    raise BRDFValueError(f"utia BSDF: {key!r} must be true or false, got {value!r}")
+
+
 def _read_options(props: Any, default_name: str) -> _Options:
     """The plugin parameters other than the table; `BRDFValueError` naming a bad one."""
     sampling = str(props.get("sampling", "table"))
     if sampling not in ("table", "cosine"):
         raise BRDFValueError(f"utia BSDF: 'sampling' must be 'table' or 'cosine', got {sampling!r}")
-    defensive = float(props.get("defensive", 0.2))
+    defensive = _number(props, "defensive", 0.2)
     if not 0.0 <= defensive <= 1.0:
         raise BRDFValueError(f"utia BSDF: 'defensive' must be in [0, 1], got {defensive}")
-    max_albedo = float(props.get("max_albedo", 0.0))
+    max_albedo = _number(props, "max_albedo", 0.0)
     if max_albedo < 0.0 or not math.isfinite(max_albedo):
         raise BRDFValueError(f"utia BSDF: 'max_albedo' must be a positive number, got {max_albedo}")
     return _Options(
         name=str(props.get("name", default_name)),
-        scale=float(props.get("scale", 1.0)),
-        rotation=float(props.get("rotation", 0.0)),
+        scale=check_scale(_number(props, "scale", 1.0)),
+        rotation=check_rotation(_number(props, "rotation", 0.0)),
         continuation=check_continuation(str(props.get("grazing", DEFAULT_CONTINUATION))),
-        transpose=bool(props.get("transpose", False)),
-        two_sided=bool(props.get("two_sided", False)),
+        transpose=_flag(props, "transpose"),
+        two_sided=_flag(props, "two_sided"),
         sampling=sampling,
         defensive=1.0 if sampling == "cosine" else defensive,
         max_albedo=max_albedo,
@@ -202,6 +257,23 @@ def _define(mi: Any, dr: Any) -> type:
     def opaque(value: float) -> Any:
         return dr.opaque(mi.Float, float(value)) if arrays.jit else float(value)
 
+    def parameter(value: float) -> Any:
+        """A traversable scalar: an opaque ``mi.Float`` in JIT variants; in scalar variants a
+        one-element ``dr.scalar.ArrayXf`` (``mi.Float`` is a Python float there, which Mitsuba's
+        `SceneParameters` cannot assign in place: "not a nanobind type")."""
+        return opaque(value) if arrays.jit else dr.scalar.ArrayXf([float(value)])
+
+    def current(value: Any) -> Any:
+        """The value of a `parameter` as the kernels use it."""
+        return value if arrays.jit else float(value[0])
+
+    def checked(value: Any, key: str, check: Any) -> None:
+        """Refuse a traversal update of ``key`` that is not one finite number (`check`)."""
+        width = dr.width(value) if arrays.jit else len(value)
+        if width != 1:
+            raise BRDFValueError(f"utia BSDF {key!r} must be one number, got {width} values")
+        check(float(value[0]))
+
     class UTIABSDF(mi.BSDF):
         """Tabulated anisotropic UTIA BRDF (see the module docstring for the parameters)."""
 
@@ -213,8 +285,8 @@ def _define(mi: Any, dr: Any) -> type:
             options = _read_options(props, name)
             self.m_name = options.name
             self.m_values = values
-            self.m_scale = opaque(options.scale)
-            self.m_rotation = opaque(options.rotation)
+            self.m_scale = parameter(options.scale)
+            self.m_rotation = parameter(options.rotation)
             self.m_continuation = options.continuation
             self.m_transpose = options.transpose
             self.m_two_sided = options.two_sided
@@ -267,6 +339,10 @@ def _define(mi: Any, dr: Any) -> type:
             callback.put("rotation", self.m_rotation, mi.ParamFlags.Differentiable)
 
         def parameters_changed(self, keys: list[str]) -> None:
+            if "scale" in keys or not keys:
+                checked(self.m_scale, "scale", check_scale)
+            if "rotation" in keys or not keys:
+                checked(self.m_rotation, "rotation", check_rotation)
             if "values" in keys or not keys:
                 # checked, not replaced: the traversal keeps a reference to this very tensor
                 table_values(self.m_values, mi, "values")
@@ -288,13 +364,13 @@ def _define(mi: Any, dr: Any) -> type:
             return wi, wo, flip
 
         def _radians(self) -> Any:
-            return self.m_rotation * (math.pi / 180.0)
+            return current(self.m_rotation) * (math.pi / 180.0)
 
         def _value(self, si: Any, incident: Any, wo: Any, rotation: Any, active: Any):
             """``f * cos(theta_o)`` (unpolarized) and the sampling density numerator at ``wo``."""
             cell = utia_lookup.view_cell(mi, dr, wo, rotation)
             found = utia_lookup.lookup(mi, dr, arrays, model, self.m_tables, incident, cell, wo.z, si, active)
-            value = found.value * (self.m_scale * self.m_energy * wo.z)
+            value = found.value * (current(self.m_scale) * self.m_energy * wo.z)
             return dr.select(active, value, 0.0), found.density
 
         def _pdf(self, incident: Any, density: Any, wo: Any, value: Any, active: Any, masses: Any = None):
@@ -360,7 +436,7 @@ def _define(mi: Any, dr: Any) -> type:
             cell = utia_lookup.view_cell_of(mi, dr, dr.atan2(sin_t, cos_t), phi)
             tables = self.m_tables
             found = utia_lookup.lookup(mi, dr, arrays, model, tables, incident, cell, cos_t, si, active)
-            value = dr.select(active, found.value * (self.m_scale * self.m_energy * cos_t), 0.0)
+            value = dr.select(active, found.value * (current(self.m_scale) * self.m_energy * cos_t), 0.0)
             pdf = self._pdf(incident, found.density, wo, value, active, masses)
             active &= pdf > 0
             weight = dr.select(active, value / dr.maximum(pdf, 1e-30), 0.0)
@@ -379,7 +455,7 @@ def _define(mi: Any, dr: Any) -> type:
             active = mi.Bool(active) & (wi.z > 0)
             incident = utia_lookup.incident_position(mi, dr, wi, self._radians())
             albedo = utia_lookup.albedo_at(mi, dr, arrays, model, self.m_tables, incident, si, active)
-            value = dr.select(active, albedo * (self.m_scale * self.m_energy), 0.0)
+            value = dr.select(active, albedo * (current(self.m_scale) * self.m_energy), 0.0)
             return model.finish(mi, value)
 
         def to_string(self) -> str:

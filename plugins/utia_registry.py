@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from brdfval.data.grid import TABLE_SHAPE
 from brdfval.errors import BRDFValueError
 
 if TYPE_CHECKING:  # brdfval.data.table imports colour-science (seconds): kept out of the plugin import
@@ -26,10 +27,20 @@ _lock = threading.Lock()
 _counter = itertools.count()
 
 
+def _real(values: Any, what: str) -> np.ndarray:
+    """``values`` as a numpy array of real numbers; complex, text or object data are refused
+    (numpy would otherwise drop an imaginary part with only a warning)."""
+    array = np.asarray(values)
+    if array.dtype.kind not in "biuf":
+        raise BRDFValueError(f"utia BSDF: {what} must hold real numbers, got {array.dtype.name} data "
+                             f"of shape {array.shape}")
+    return array
+
+
 def _as_table(table: BRDFTable | np.ndarray) -> BRDFTable:
     from brdfval.data.table import BRDFTable
 
-    return table if isinstance(table, BRDFTable) else BRDFTable(np.asarray(table))
+    return table if isinstance(table, BRDFTable) else BRDFTable(_real(table, "the table values"))
 
 
 def register_table(table: BRDFTable | np.ndarray, key: str | None = None) -> str:
@@ -101,5 +112,10 @@ def table_bitmap(values: np.ndarray) -> Any:
     """
     import mitsuba as mi
 
-    array = np.asarray(values, dtype=np.float32).reshape(3, 288, 288).transpose(1, 2, 0)
-    return mi.Bitmap(np.ascontiguousarray(array))
+    array = _real(values, "the table values")
+    if array.shape != TABLE_SHAPE and array.shape != (int(np.prod(TABLE_SHAPE)),):
+        # a reshape alone would accept any array of 248,832 values in another order, e.g. (6, 3, ...)
+        raise BRDFValueError(f"utia BSDF: table values must be {TABLE_SHAPE} or flat "
+                             f"({int(np.prod(TABLE_SHAPE))},), got shape {array.shape}")
+    image = array.astype(np.float32).reshape(3, 288, 288).transpose(1, 2, 0)
+    return mi.Bitmap(np.ascontiguousarray(image))
