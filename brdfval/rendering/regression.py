@@ -64,11 +64,13 @@ Options
     ``NAME_rejected.png`` marking the pixels that failed; the folder is in the failure message,
     and ``summary.html`` in the output folder shows every failure of the run (reference,
     result, difference and rejected pixels side by side, with the figures of the test), as
-    pytest-mpl's HTML summary does.
+    pytest-mpl's HTML summary does. A run without failures replaces a ``summary.html`` an earlier
+    run of this plugin left there (recognised by its generator tag) with a page saying so.
 ``--image-regression-references DIR``
     Reference folder for every test (default: ``references/`` beside each test file).
 ``--image-regression-significance ALPHA``
-    Family-wise significance level per image (default 0.01).
+    Family-wise significance level per image, strictly between 0 and 1 (default 0.01); any
+    other value is a usage error (5 meant as 5 % would otherwise pass every image).
 """
 
 from __future__ import annotations
@@ -93,6 +95,7 @@ __all__ = [
     "render_statistics",
     "welch_test",
     "sidak_level",
+    "check_significance",
     "write_reference",
     "read_reference",
     "write_failure_images",
@@ -108,6 +111,8 @@ __all__ = [
 REFERENCE_SEED_OFFSET = 1 << 20
 _ATTR = "brdfval_regression"
 _MAX_DOF = 1e6
+#: Marks the summary pages this plugin writes, so that a later run may replace them (and only them).
+_SUMMARY_GENERATOR = "brdfval image regression"
 
 
 # --- statistics ------------------------------------------------------------------------------
@@ -236,6 +241,19 @@ def render_statistics(
     return image_statistics(np.stack(images), spp=spp, seeds=seeds)
 
 
+def check_significance(significance: float) -> float:
+    """A family-wise level strictly between 0 and 1; `ValueError` naming the value otherwise.
+
+    Outside (0, 1) the Sidak level is NaN, 0 or 1: 5 (meant as 5 %) or 0 would pass every image,
+    changed or not, and 1 would fail every image.
+    """
+    value = float(significance)
+    if not 0.0 < value < 1.0:
+        raise ValueError(f"image regression significance must be a probability strictly between 0 and 1 "
+                         f"(e.g. 0.01 for 1 %), got {significance!r}")
+    return value
+
+
 def sidak_level(significance: float, tests: int) -> float:
     """Per-test level giving family-wise level ``significance`` over ``tests`` independent tests."""
     return float(-np.expm1(np.log1p(-significance) / max(int(tests), 1)))
@@ -289,6 +307,7 @@ def welch_test(
     """
     from scipy import stats
 
+    significance = check_significance(significance)
     if candidate.shape != reference.shape:
         raise ValueError(f"candidate is {candidate.shape[1]}x{candidate.shape[0]} pixels, "
                          f"the reference {reference.shape[1]}x{reference.shape[0]}")
@@ -435,13 +454,15 @@ def write_html_summary(path: str | os.PathLike[str], failures: Sequence[dict[str
             f"<div class=\"images\">{''.join(cells)}</div></section>"
         )
     page = (
-        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>image regression failures</title>"
+        f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><meta name=\"generator\" "
+        f"content=\"{_SUMMARY_GENERATOR}\"><title>image regression failures</title>"
         "<style>body{font-family:sans-serif;margin:1em}figure{display:inline-block;margin:0 1em 1em 0}"
         "img{width:256px;image-rendering:pixelated;border:1px solid #888}"
         "th{text-align:left;padding-right:1em}"
         "section{border-top:1px solid #ccc;padding-top:.5em}</style></head><body>"
         f"<h1>Image regression: {len(failures)} failed comparison{'s' if len(failures) != 1 else ''}</h1>"
-        "<p>Difference images are |result - reference| scaled 10x; rejected pixels are red.</p>"
+        + ("<p>Every image comparison of the last run passed.</p>" if not failures else "")
+        + "<p>Difference images are |result - reference| scaled 10x; rejected pixels are red.</p>"
         + "".join(rows) + "</body></html>\n"
     )
     return write_text_atomic(path, page)
@@ -637,6 +658,17 @@ except Exception:  # pragma: no cover
     _SUMMARY_KEY = None  # type: ignore[assignment]
 
 
+def _significance_option(text: str) -> float:
+    """``--image-regression-significance``: a usage error before any test runs when out of (0, 1)."""
+    import argparse
+
+    try:
+        return check_significance(float(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc) if "probability" in str(exc) else
+                                         f"expected a number in (0, 1), got {text!r}") from None
+
+
 def pytest_addoption(parser: Any) -> None:
     """Add the plugin's command-line options (see the module notes)."""
     group = parser.getgroup("image regression", "image-regression testing of renderings (brdfval)")
@@ -651,8 +683,9 @@ def pytest_addoption(parser: Any) -> None:
     group.addoption("--image-regression-references", metavar="DIR", default=None,
                     help="folder of reference images for all tests "
                          "(default: references/ beside each test file)")
-    group.addoption("--image-regression-significance", metavar="ALPHA", type=float, default=0.01,
-                    help="family-wise significance level of the per-pixel Welch t-test")
+    group.addoption("--image-regression-significance", metavar="ALPHA", type=_significance_option,
+                    default=0.01, help="family-wise significance level of the per-pixel Welch t-test, "
+                    "in (0, 1)")
 
 
 if _pytest is not None:
@@ -693,6 +726,17 @@ def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: Any)
         for line in summary["regenerated"]:
             terminalreporter.write_line(line)
     failed = summary.get("failed")
+    if not failed and summary.get("output") is not None:
+        # a summary.html left by an earlier run would still show its failures as if they were this
+        # run's; it is replaced by an empty page, but only when this plugin wrote it (its marker)
+        page = Path(summary["output"]) / "summary.html"
+        try:
+            ours = page.is_file() and f'content="{_SUMMARY_GENERATOR}"' in page.read_text(errors="replace")
+        except OSError:
+            ours = False
+        if ours:
+            write_html_summary(page, [])
+            terminalreporter.write_line(f"image regression: no failed comparisons; {page} now says so")
     if failed:
         page = write_html_summary(Path(summary["output"]) / "summary.html", failed)
         terminalreporter.section("image regression: failure images")

@@ -333,3 +333,46 @@ def test_html_summary_of_failures_opens_in_chromium(pytester, tmp_path):
                                                        "result.png"]
     assert all(img["naturalWidth"] == 32 for img in page.images)
     assert "test_user.py::test_sphere" in page.text and "rejected pixel channels" in page.text
+
+
+@pytest.mark.parametrize("level", ["5", "0", "1", "-0.01", "nan", "abc"])
+def test_significance_outside_0_1_is_a_usage_error(pytester, level):
+    """Outside (0, 1) the Sidak level is NaN, 0 or 1: ``5`` (meant as 5 %) or ``0`` used to pass a
+    changed image; it is refused before any test runs (a real pytest subprocess)."""
+    user_file(pytester, 0.5)
+    pytester.runpytest("--regen-references").assert_outcomes(passed=1)
+    user_file(pytester, 0.6)
+    result = pytester.runpytest_subprocess(f"--image-regression-significance={level}",
+                                           "-p", "no:cacheprovider")
+    assert result.ret == pytest.ExitCode.USAGE_ERROR
+    result.stderr.fnmatch_lines(["*argument --image-regression-significance:*"])
+    assert "passed" not in result.stdout.str()
+
+
+def test_welch_test_refuses_a_significance_outside_0_1():
+    stats = ImageStatistics(np.ones((2, 2, 3)), np.full((2, 2, 3), 0.1), 4, 16, [])
+    for level in (5.0, 0.0, 1.0, float("nan")):
+        with pytest.raises(ValueError, match="strictly between 0 and 1"):
+            welch_test(stats, stats, significance=level)
+
+
+def test_a_passing_run_replaces_the_stale_summary_page_it_wrote(pytester, tmp_path):
+    """After a failing run, a passing run with the same output folder must not leave the old
+    summary.html claiming failures; a summary.html the plugin did not write is left alone."""
+    user_file(pytester, 0.5)
+    pytester.runpytest("--regen-references").assert_outcomes(passed=1)
+    out = tmp_path / "failures"
+    user_file(pytester, 0.6)
+    pytester.runpytest_subprocess(f"--image-regression-output={out}", "-p", "no:cacheprovider"
+                                  ).assert_outcomes(failed=1)
+    assert "1 failed comparison" in (out / "summary.html").read_text()
+    user_file(pytester, 0.5)
+    result = pytester.runpytest_subprocess(f"--image-regression-output={out}", "-p", "no:cacheprovider")
+    result.assert_outcomes(passed=1)
+    result.stdout.fnmatch_lines(["*no failed comparisons*summary.html now says so*"])
+    page = (out / "summary.html").read_text()
+    assert "0 failed comparisons" in page and "test_user.py::test_sphere" not in page
+    (out / "summary.html").write_text("a page of the user's own")
+    pytester.runpytest_subprocess(f"--image-regression-output={out}", "-p", "no:cacheprovider"
+                                  ).assert_outcomes(passed=1)
+    assert (out / "summary.html").read_text() == "a page of the user's own"
