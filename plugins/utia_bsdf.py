@@ -344,6 +344,13 @@ def _define(mi: Any, dr: Any) -> type:
             if "rotation" in keys or not keys:
                 checked(self.m_rotation, "rotation", check_rotation)
             if "values" in keys or not keys:
+                if not model.differentiable and arrays.jit and dr.grad_enabled(self.m_values):
+                    # else the first backward pass stops in Mitsuba's integrator with "not attached
+                    # to the AD graph", far from the cause
+                    raise BRDFValueError(
+                        f"utia BSDF {self.m_name!r}: 'values' is not differentiable in Mitsuba's {variant} "
+                        "variant (each node's RGB is upsampled to a spectrum on the host); differentiate "
+                        "'scale' or 'rotation', or 'values' in an rgb or mono variant")
                 # checked, not replaced: the traversal keeps a reference to this very tensor
                 table_values(self.m_values, mi, "values")
                 self._build()

@@ -165,3 +165,31 @@ def test_scalar_variant_rotation_and_scale_are_updatable(aniso_table, tmp_path):
     assert want_r > 0 and got_r == pytest.approx(want_r, rel=1e-6)
     assert got_b == pytest.approx(want_b, rel=1e-6)
     assert refused.startswith("refused") and "'rotation' must be a finite number" in refused
+
+
+def test_values_gradient_in_a_spectral_variant_is_refused_at_update(aniso_table, tmp_path):
+    """``values`` is documented as not differentiable in spectral variants; enabling its gradient
+    is refused at ``params.update()`` naming the parameter and the variant, instead of Mitsuba's
+    integrator failing later with "not attached to the AD graph"."""
+    from brdfval.data.formats import write_brdf
+
+    path = tmp_path / "m900_aniso01.bin"
+    write_brdf(aniso_table, path)
+    code = (
+        "from brdfval.mitsuba_env import import_mitsuba\n"
+        "mi = import_mitsuba(); assert mi.variant() == 'llvm_ad_spectral'\n"
+        "import drjit as dr, brdfval_mitsuba\n"
+        f"b = mi.load_dict({{'type': 'utia', 'filename': {str(path)!r}}})\n"
+        "p = mi.traverse(b)\n"
+        "dr.enable_grad(p['rotation']); p.update(); dr.disable_grad(p['rotation']); p.update()\n"
+        "dr.enable_grad(p['values'])\n"
+        "try:\n"
+        "    p.update()\n"
+        "except ValueError as e:\n"
+        "    print('refused', e)\n"
+    )
+    env = dict(os.environ, BRDFVAL_VARIANT="llvm_ad_spectral")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr[-3000:]
+    last = out.stdout.strip().splitlines()[-1]
+    assert "refused" in last and "'values' is not differentiable" in last and "llvm_ad_spectral" in last
