@@ -16,7 +16,7 @@ from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_int
 from brdfval.errors import BRDFValueError
 from brdfval.rendering.compare import compare_renderings
-from brdfval.rendering.render import auto_exposure, render_brdf, resolve_brdf, write_image
+from brdfval.rendering.render import IMAGE_EXTENSIONS, auto_exposure, render_brdf, resolve_brdf, write_image
 
 __all__ = ["register", "parse_candidate"]
 
@@ -57,17 +57,34 @@ def _label(source: str) -> str:
     return Path(source).stem if os.path.exists(source) else source
 
 
-def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default="sphere",
+_COMMON_DEFAULTS = {"scene": "sphere", "spp": 64, "width": None, "height": None, "seed": 0,
+                    "exposure": None, "model": False}
+
+
+def _add_common(p: argparse.ArgumentParser, inherit: bool = False) -> None:
+    """The options of ``render`` and ``render compare``.
+
+    With ``inherit`` (the subcommand) they have no defaults of their own: argparse would otherwise
+    write the subcommand's defaults over what was given before the subcommand's name, so that
+    ``brdfval render --scene cylinder --spp 8 compare ...`` silently rendered the sphere at 64 spp.
+    """
+    def default(key: str) -> object:
+        return argparse.SUPPRESS if inherit else _COMMON_DEFAULTS[key]
+
+    p.add_argument("--scene", default=default("scene"),
                    help="sphere, sphere_sky, cylinder or the path of an XML scene whose material "
-                   "has id=\"material\"")
-    p.add_argument("--spp", type=_positive, default=64, help="samples per pixel")
-    p.add_argument("--width", type=_positive, default=None, help="image width (None: the scene's)")
-    p.add_argument("--height", type=_positive, default=None, help="image height (None: the scene's)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="sampler seed (the same for every column)")
-    p.add_argument("--exposure", type=_exposure, default=None, metavar="auto|X",
+                   "has id=\"material\"" + (" (default: sphere)" if inherit else ""))
+    p.add_argument("--spp", type=_positive, default=default("spp"),
+                   help="samples per pixel" + (" (default: 64)" if inherit else ""))
+    p.add_argument("--width", type=_positive, default=default("width"),
+                   help="image width (None: the scene's)")
+    p.add_argument("--height", type=_positive, default=default("height"),
+                   help="image height (None: the scene's)")
+    p.add_argument("--seed", type=nonnegative_int, default=default("seed"),
+                   help="sampler seed (the same for every column)" + (" (default: 0)" if inherit else ""))
+    p.add_argument("--exposure", type=_exposure, default=default("exposure"), metavar="auto|X",
                    help="display exposure of the PNG (None = auto: from the (reference) rendering)")
-    p.add_argument("--model", action="store_true",
+    p.add_argument("--model", action="store_true", default=default("model"),
                    help="a built-in material name shows its noise-free model table (default: the "
                    "measured table the built-in database holds)")
 
@@ -75,6 +92,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
 def _render(args: argparse.Namespace) -> int:
     if not args.brdf or not args.out:
         raise BRDFValueError("brdfval render needs --brdf and --out (or use 'brdfval render compare')")
+    bad = [p for p in args.out if Path(p).suffix.lower() not in IMAGE_EXTENSIONS]
+    if bad:  # before rendering, which may take minutes
+        raise BRDFValueError(f"cannot write {', '.join(bad)}: image files must end in .exr or .png")
     image = render_brdf(resolve_brdf(args.brdf, model=args.model), args.scene, spp=args.spp,
                         width=args.width, height=args.height, seed=args.seed)
     exposure = args.exposure if args.exposure is not None else auto_exposure(image)
@@ -88,6 +108,9 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    if args.brdf:
+        raise BRDFValueError("--brdf is an option of 'brdfval render'; 'brdfval render compare' takes "
+                             "--reference and --candidate")
     candidates: dict[str, object] = {}
     for name, path in args.candidate:
         if name in candidates:
@@ -142,5 +165,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("--out", required=True, metavar="DIR", help="output folder")
     c.add_argument("--json", action="store_true", help="print the metrics as JSON")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
-    _add_common(c)
+    _add_common(c, inherit=True)
     c.set_defaults(func=_compare)

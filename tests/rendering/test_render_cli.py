@@ -110,3 +110,37 @@ def test_a_material_name_is_the_database_table_unless_the_model_is_asked(tmp_pat
         assert main(["render", "--brdf", "m001_paper01", "--spp", "2", "--width", "16", "--height", "16",
                      "--out", str(path)] + (["--model"] if kind == "model" else [])) == 0
     assert not np.array_equal(read_exr_image(out["measured"])[0], read_exr_image(out["model"])[0])
+
+
+def test_options_before_compare_are_used_not_overwritten(brdf_file, tmp_path, capsys):
+    """``brdfval render --scene cylinder --spp 2 ... compare ...`` used to render the sphere at 64
+    spp and 256 x 256 silently: argparse wrote the subcommand's defaults over the options given
+    before its name. Given before or after ``compare``, an option is used."""
+    import json
+
+    for before, after in ((["--scene", "cylinder", "--spp", "2", "--width", "12", "--height", "8"], []),
+                          ([], ["--scene", "cylinder", "--spp", "2", "--width", "12", "--height", "8"]),
+                          (["--spp", "3", "--scene", "sphere"], ["--scene", "cylinder", "--spp", "2",
+                                                                 "--width", "12", "--height", "8"])):
+        out = tmp_path / f"grid{len(before)}_{len(after)}"
+        assert main(["render", *before, "compare", "--reference", str(brdf_file), "--candidate",
+                     f"same={brdf_file}", "--out", str(out), "--quiet", *after]) == 0
+        metrics = json.loads((out / "metrics.json").read_text())
+        used = (metrics["scene"], metrics["spp"], metrics["width"], metrics["height"])
+        assert used == ("cylinder", 2, 12, 8), (before, after)
+    capsys.readouterr()
+    assert main(["render", "--brdf", str(brdf_file), "compare", "--reference", str(brdf_file),
+                 "--candidate", f"a={brdf_file}", "--out", str(tmp_path / "g"), "--quiet"]) == 1
+    assert "--brdf is an option of 'brdfval render'" in capsys.readouterr().err
+
+
+def test_unknown_image_extension_is_refused_before_rendering(brdf_file, tmp_path, capsys, monkeypatch):
+    import brdfval.cli.render as render_cli
+
+    def must_not_render(*args, **kwargs):
+        raise AssertionError("rendered before checking the output names")
+
+    monkeypatch.setattr(render_cli, "render_brdf", must_not_render)
+    assert main(["render", "--brdf", str(brdf_file), "--out", str(tmp_path / "ok.png"),
+                 "--out", str(tmp_path / "x.jpg")]) == 1
+    assert "cannot write" in capsys.readouterr().err and not (tmp_path / "ok.png").exists()
