@@ -188,14 +188,11 @@ def _load_scene(mi: Any, scene: Any) -> Any:
 
 
 def active_mitsuba() -> Any:
-    """Mitsuba in the active variant; `brdfval.mitsuba_env.import_mitsuba` only when none is set."""
-    import mitsuba as mi
+    """Mitsuba in the active variant; `brdfval.mitsuba_env.import_mitsuba` only when none is set
+    (`brdfval.rendering.scenes.active_mitsuba`)."""
+    from brdfval.rendering.scenes import active_mitsuba as active
 
-    if mi.variant() is None:
-        from brdfval.mitsuba_env import import_mitsuba
-
-        return import_mitsuba()
-    return mi
+    return active()
 
 
 def scene_variant(mi: Any, scene: Any) -> str | None:

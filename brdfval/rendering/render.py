@@ -29,8 +29,7 @@ from brdfval.data.table import BRDFTable
 from brdfval.databases import measured_material
 from brdfval.errors import BRDFValueError
 from brdfval.imaging import encode_srgb, write_png
-from brdfval.mitsuba_env import import_mitsuba
-from brdfval.rendering.scenes import load_scene
+from brdfval.rendering.scenes import active_mitsuba, load_scene
 
 __all__ = [
     "BRDFSource",
@@ -83,7 +82,7 @@ def make_bsdf(source: BRDFSource, **utia_options: Any) -> Any:
     ``utia_options`` (``rotation``, ``scale``, ``two_sided``, ...) go to the ``utia`` plugin for
     tables; they are refused for other sources.
     """
-    mi = import_mitsuba()
+    mi = active_mitsuba()
     source = resolve_brdf(source)
     if isinstance(source, BRDFTable):
         import brdfval_mitsuba
@@ -133,7 +132,7 @@ def render_brdf(
     for label, size in (("width", width), ("height", height)):
         if size is not None and int(size) < 1:
             raise BRDFValueError(f"{label} must be at least 1, got {size}")
-    mi = import_mitsuba()
+    mi = active_mitsuba()
     bsdf = make_bsdf(table_or_path)
     loaded = load_scene(scene, bsdf, width=width, height=height, spp=spp, **scene_params)
     image = mi.render(loaded, spp=int(spp), seed=int(seed))

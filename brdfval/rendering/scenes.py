@@ -18,6 +18,7 @@ need not exist.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ __all__ = [
     "MATERIAL_ID",
     "scene_path",
     "load_scene",
+    "active_mitsuba",
 ]
 
 #: Folder of the bundled scenes (``scenes/`` at the repository root); ``BRDFVAL_SCENES`` overrides.
@@ -41,6 +43,22 @@ SCENE_NAMES: tuple[str, ...] = ("sphere", "sphere_sky", "cylinder")
 
 #: The ``id`` of the BSDF that `load_scene` replaces.
 MATERIAL_ID = "material"
+
+
+def active_mitsuba() -> Any:
+    """Mitsuba in the variant the caller set; `import_mitsuba` (the project's choice) only when
+    none is set.
+
+    ``import_mitsuba()`` sets the project's variant on its first call even when another one is
+    active, so a user in ``llvm_ad_spectral`` calling `load_scene` was switched to ``llvm_ad_rgb``
+    silently (and got a scene of the other variant). Mitsuba is looked up in ``sys.modules``
+    rather than imported: before `import_mitsuba` has prepared the LLVM library path no variant
+    can be set anyway.
+    """
+    mi = sys.modules.get("mitsuba")
+    if mi is not None and mi.variant() is not None:
+        return mi
+    return import_mitsuba()
 
 
 def scene_path(scene: str | os.PathLike[str]) -> Path:
@@ -138,7 +156,7 @@ def load_scene(
     -------
     mitsuba.Scene
     """
-    mi = import_mitsuba()
+    mi = active_mitsuba()
     import mitsuba.parser as parser
 
     path = scene_path(scene)
