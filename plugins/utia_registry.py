@@ -82,6 +82,9 @@ def utia_dict(table: BRDFTable | np.ndarray, *, by_key: bool = False, **options:
         Further plugin parameters: ``rotation``, ``scale``, ``grazing``, ``max_albedo``,
         ``two_sided``, ``transpose``, ``sampling``, ``defensive``.
 
+    The ``utia`` plugin is registered for the active variant (`brdfval_mitsuba.register`), so the
+    entry loads after a variant switch, too.
+
     Examples
     --------
     >>> scene = mi.load_dict({"type": "scene", "shape": {"type": "sphere",
@@ -93,6 +96,11 @@ def utia_dict(table: BRDFTable | np.ndarray, *, by_key: bool = False, **options:
         raise BRDFValueError(
             "utia_dict: choose a Mitsuba variant first (brdfval.mitsuba_env.import_mitsuba())"
         )
+    # registered for the variant active now: after a variant switch a plain {"type": "utia"} fails
+    # with Mitsuba's 'Plugin "utia" not found!' until register() is called; this entry does not
+    from . import register
+
+    register()
     table = _as_table(table)
     entry: dict[str, Any] = {"type": "utia", "name": table.name}
     if by_key:

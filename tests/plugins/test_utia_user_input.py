@@ -193,3 +193,21 @@ def test_values_gradient_in_a_spectral_variant_is_refused_at_update(aniso_table,
     assert out.returncode == 0, out.stderr[-3000:]
     last = out.stdout.strip().splitlines()[-1]
     assert "refused" in last and "'values' is not differentiable" in last and "llvm_ad_spectral" in last
+
+
+def test_utia_dict_loads_after_a_variant_switch(iso_table):
+    """After ``mi.set_variant(other)`` an entry made by `utia_dict` loads without calling
+    ``register()`` by hand (it was Mitsuba's 'Plugin "utia" not found!')."""
+    code = (
+        "import numpy as np\n"
+        "from brdfval.mitsuba_env import import_mitsuba\n"
+        "mi = import_mitsuba('llvm_ad_rgb')\n"
+        "import brdfval_mitsuba as bm\n"
+        "values = np.full((3, 6, 48, 6, 48), 0.1)\n"
+        "mi.load_dict(bm.utia_dict(values))\n"
+        "mi.set_variant('llvm_ad_mono')\n"
+        "print(mi.load_dict(bm.utia_dict(values)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "variant='llvm_ad_mono'" in out.stdout
