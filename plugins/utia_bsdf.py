@@ -49,9 +49,16 @@ defensive : float
 name : string
     Shown by ``str(bsdf)``; default the table's name (``utia_dict`` passes it).
 
+Numbers and booleans may be given as text (a dictionary's ``"30"``, an XML ``<string>``;
+``"false"`` is false); text that is not one, a NaN or infinite ``rotation`` or ``scale`` and a
+negative ``scale`` are refused with a `BRDFValueError` naming the parameter, at load and at
+``params.update()``.
+
 Exposed through ``mi.traverse``: ``values`` (the table as given; changing it rebuilds the device
 tables on the device; differentiable except in spectral variants), ``scale`` and ``rotation``
-(degrees), both differentiable; no change recompiles a kernel.
+(degrees), both differentiable; no change recompiles a kernel. In scalar variants ``scale`` and
+``rotation`` are one-element ``dr.scalar.ArrayXf`` (Mitsuba's `SceneParameters` assigns in place,
+which a Python float does not allow).
 
 Scalar variants run the kernels in Python per sample, about 200 times slower than Mitsuba's
 built-in BSDFs; the first load in a process says so (`UTIAPerformanceWarning`).
