@@ -587,6 +587,16 @@ class ImageRegression:
         return self._compare(stats, name, **test_options)
 
     def _write(self, stats: ImageStatistics, name: str, info: dict[str, Any]) -> None:
+        # two tests regenerating the same reference name in one folder would overwrite each other
+        # silently, and one of them would then be compared with the other's scene
+        target = str((self.reference_dir / f"{name}.exr").resolve())
+        writers = self._config.stash.setdefault(_WRITERS_KEY, {}) if (
+            self._config is not None and _WRITERS_KEY is not None) else {}
+        earlier = writers.get(target)
+        if earlier is not None and earlier != self.test_id:
+            self._fail(f"reference {name!r} ({target}) was already written in this run by {earlier}; "
+                       f"give one of the two tests another name=...")
+        writers[target] = self.test_id
         mean_path, _ = write_reference(stats, self.reference_dir, name, info)
         self._record("regenerated", f"{mean_path} ({stats.count} renderings, spp {stats.spp})")
 
@@ -650,9 +660,11 @@ try:  # the stash key exists on pytest >= 7; the module must import without pyte
     import pytest as _pytest
 
     _SUMMARY_KEY = _pytest.StashKey[dict]()
+    _WRITERS_KEY = _pytest.StashKey[dict]()
 except Exception:  # pragma: no cover
     _pytest = None
     _SUMMARY_KEY = None  # type: ignore[assignment]
+    _WRITERS_KEY = None  # type: ignore[assignment]
 
 
 def _significance_option(text: str) -> float:

@@ -376,3 +376,20 @@ def test_a_passing_run_replaces_the_stale_summary_page_it_wrote(pytester, tmp_pa
     pytester.runpytest_subprocess(f"--image-regression-output={out}", "-p", "no:cacheprovider"
                                   ).assert_outcomes(passed=1)
     assert (out / "summary.html").read_text() == "a page of the user's own"
+
+
+def test_two_tests_regenerating_one_reference_name_fail_naming_both(pytester):
+    """Two tests that give the same ``name=`` overwrote each other's reference under
+    ``--regen-references`` and passed; the next plain run then compared one of them with the
+    other's scene. The second writer fails naming the first."""
+    pytester.makepyfile(test_user=USER_TEST.replace("ALBEDO", "0.5") + '''
+
+def test_other_sphere(image_regression):
+    image_regression.check_scene(sphere_scene(0.7), name="sphere", spp=16, renders=8)
+''')
+    result = pytester.runpytest("--regen-references")
+    result.assert_outcomes(passed=1, failed=1)
+    result.stdout.fnmatch_lines(["*reference 'sphere' (*sphere.exr) was already written in this run by "
+                                 "test_user.py::test_sphere*"])
+    # the first test's reference is the one kept: it passes, alone, without regenerating
+    pytester.runpytest("-k", "test_sphere").assert_outcomes(passed=1)
