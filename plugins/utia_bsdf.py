@@ -69,6 +69,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -76,7 +77,7 @@ import numpy as np
 from brdfval.data.albedo import ENERGY_TOLERANCE
 from brdfval.data.continuation import DEFAULT_CONTINUATION, check_continuation
 from brdfval.data.grid import N_PHI, N_THETA, TABLE_SHAPE
-from brdfval.errors import BRDFValueError
+from brdfval.errors import BRDFFormatError, BRDFValueError
 
 from . import utia_lookup, utia_registry, utia_sampling
 from .utia_color import color_model
@@ -159,7 +160,13 @@ def _load_values(props: Any, mi: Any) -> tuple[Any, str]:
         from brdfval.data.formats import read_brdf
 
         resolver = mi.file_resolver() if hasattr(mi, "file_resolver") else mi.Thread.thread().file_resolver()
-        table = read_brdf(str(resolver.resolve(str(props["filename"]))))
+        given = str(props["filename"])
+        resolved = Path(str(resolver.resolve(given)))
+        if not resolved.exists():
+            # say where it was looked for: a relative name is resolved against the scene's folder
+            folders = [str(resolver[i]) for i in range(len(resolver)) if str(resolver[i])]
+            raise BRDFFormatError(given, f"does not exist (looked in the working directory and {folders})")
+        table = read_brdf(resolved)
     else:
         table = utia_registry.get_table(str(props["table_key"]))
     return mi.TensorXf(np.ascontiguousarray(table.values, dtype=np.float32)), table.name

@@ -211,3 +211,20 @@ def test_utia_dict_loads_after_a_variant_switch(iso_table):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "variant='llvm_ad_mono'" in out.stdout
+
+
+def test_a_missing_table_file_names_where_it_was_looked_for(mi, aniso_table, tmp_path):
+    """A relative ``filename`` is resolved against the scene's folder: when it is not there the
+    error names the file and the folders searched (it named the bare file only)."""
+    from brdfval.data.formats import write_brdf
+
+    write_brdf(aniso_table, tmp_path / "m900_aniso01.bin")  # beside, not in, the scene's folder
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    (scenes / "m.xml").write_text('<bsdf version="3.0.0" type="utia">'
+                                  '<string name="filename" value="m900_aniso01.bin"/></bsdf>')
+    with pytest.raises(Exception, match=r"m900_aniso01.bin: does not exist \(looked in the working "
+                                        rf"directory and \[.*'{scenes}'"):
+        mi.load_file(str(scenes / "m.xml"))
+    (scenes / "m900_aniso01.bin").write_bytes((tmp_path / "m900_aniso01.bin").read_bytes())
+    assert "UTIABSDF" in str(mi.load_file(str(scenes / "m.xml")))
