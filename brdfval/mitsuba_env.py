@@ -2,7 +2,9 @@
 
 Order of preference: ``cuda_ad_rgb`` when a CUDA device works, else ``llvm_ad_rgb`` when a
 libLLVM that drjit can use is found, else ``scalar_rgb`` with one warning saying what to install.
-``BRDFVAL_VARIANT`` (or the CLI's ``--variant``, which sets it) overrides the choice.
+``BRDFVAL_VARIANT`` (or the CLI's ``--variant``, which sets it) overrides the choice. A variant
+the caller has already set (``mi.set_variant``) is kept: `import_mitsuba` chooses only when none
+is active, so a test or script in ``scalar_rgb`` or a spectral variant is never switched.
 
 Debian's libLLVM 14 and 15 crash drjit's JIT ("Cannot select fminimum"); 19 works. drjit reads
 ``DRJIT_LIBLLVM_PATH`` when it is first imported, so this module sets it before importing drjit.
@@ -10,10 +12,13 @@ Debian's libLLVM 14 and 15 crash drjit's JIT ("Cannot select fminimum"); 19 work
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import os
 import re
+import sys
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from types import ModuleType
 
@@ -23,6 +28,8 @@ __all__ = [
     "find_libllvm",
     "select_variant",
     "import_mitsuba",
+    "rgb_variant",
+    "is_rgb_variant",
     "variant_report",
     "VariantReport",
     "MIN_LLVM_MAJOR",
@@ -132,10 +139,20 @@ def select_variant(override: str | None = None) -> VariantReport:
 
 
 def import_mitsuba(variant: str | None = None) -> ModuleType:
-    """Import Mitsuba with the chosen variant set (idempotent) and return the module."""
+    """Import Mitsuba and return the module, with ``variant`` set, else the active variant, else
+    the chosen one (`select_variant`).
+
+    Without ``variant`` a variant the caller has set is never replaced: only when none is active
+    is the project's choice set (idempotent).
+    """
     global _mitsuba
-    if _mitsuba is not None and variant is None:
-        return _mitsuba
+    if variant is None:
+        if _mitsuba is not None:
+            return _mitsuba
+        loaded = sys.modules.get("mitsuba")
+        if loaded is not None and loaded.variant() is not None:  # the caller's choice
+            _mitsuba = loaded
+            return loaded
     report = _report if (_report is not None and variant is None) else select_variant(variant)
     import mitsuba as mi
 
@@ -147,6 +164,33 @@ def import_mitsuba(variant: str | None = None) -> ModuleType:
         mi.set_variant(report.variant)
     _mitsuba = mi
     return mi
+
+
+def is_rgb_variant(variant: str | None) -> bool:
+    """Whether ``variant`` evaluates BSDFs as unpolarized RGB (what tabulating a BSDF needs)."""
+    return variant is not None and "rgb" in variant and "polarized" not in variant
+
+
+@contextlib.contextmanager
+def rgb_variant() -> Iterator[ModuleType]:
+    """Mitsuba in an unpolarized RGB variant for the block, the caller's variant restored after.
+
+    The active variant when it is one (`is_rgb_variant`), else the project's RGB choice: the
+    ``llvm_ad_rgb`` family when libLLVM is usable (``cuda_ad_rgb`` when chosen), else
+    ``scalar_rgb``. For readers that tabulate through Mitsuba's own BSDFs (``measured``), which
+    must not switch a user working in a spectral or polarized variant.
+    """
+    mi = import_mitsuba()
+    if is_rgb_variant(mi.variant()):
+        yield mi
+        return
+    chosen = variant_report().variant
+    target = chosen if is_rgb_variant(chosen) else ("llvm_ad_rgb" if "llvm_ad_rgb" in mi.variants()
+                                                    and find_libllvm()[0] else "scalar_rgb")
+    if target not in mi.variants():
+        raise BRDFValueError(f"an RGB Mitsuba variant is needed ({target!r}); available: {mi.variants()}")
+    with mi.scoped_set_variant(target):
+        yield mi
 
 
 def variant_report() -> VariantReport:

@@ -32,7 +32,7 @@ from brdfval.data.grid import (
 )
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
-from brdfval.mitsuba_env import import_mitsuba
+from brdfval.mitsuba_env import import_mitsuba, is_rgb_variant
 
 __all__ = ["grid_directions", "tabulate_bsdf"]
 
@@ -90,8 +90,9 @@ def tabulate_bsdf(
     import drjit as dr
 
     variant = mi.variant()
-    if "rgb" not in variant:
-        raise BRDFValueError(f"tabulating a BSDF needs an RGB Mitsuba variant, the active one is {variant!r}")
+    if not is_rgb_variant(variant):
+        raise BRDFValueError(f"tabulating a BSDF needs an unpolarized RGB Mitsuba variant, the active one is "
+                             f"{variant!r}")
     dirs = grid_directions()
     ctx = mi.BSDFContext()
     if _is_vectorised(variant):

@@ -18,7 +18,6 @@ need not exist.
 from __future__ import annotations
 
 import os
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -46,18 +45,8 @@ MATERIAL_ID = "material"
 
 
 def active_mitsuba() -> Any:
-    """Mitsuba in the variant the caller set; `import_mitsuba` (the project's choice) only when
-    none is set.
-
-    ``import_mitsuba()`` sets the project's variant on its first call even when another one is
-    active, so a user in ``llvm_ad_spectral`` calling `load_scene` was switched to ``llvm_ad_rgb``
-    silently (and got a scene of the other variant). Mitsuba is looked up in ``sys.modules``
-    rather than imported: before `import_mitsuba` has prepared the LLVM library path no variant
-    can be set anyway.
-    """
-    mi = sys.modules.get("mitsuba")
-    if mi is not None and mi.variant() is not None:
-        return mi
+    """Mitsuba in the variant the caller set; the project's choice only when none is set
+    (`brdfval.mitsuba_env.import_mitsuba`, which never replaces an active variant)."""
     return import_mitsuba()
 
 

@@ -39,7 +39,7 @@ from brdfval.data.formats._sniff import sniff_format
 from brdfval.data.table import BRDFTable
 from brdfval.data.tabulate import grid_directions, tabulate_bsdf
 from brdfval.errors import BRDFFormatError, BRDFValueError
-from brdfval.mitsuba_env import import_mitsuba
+from brdfval.mitsuba_env import rgb_variant
 
 __all__ = [
     "TENSOR_MAGIC",
@@ -135,23 +135,23 @@ def read_rgl(path: str | os.PathLike[str], name: str | None = None, progress: bo
     """
     path = Path(path)
     fields = read_tensor_fields(path)
-    mi = import_mitsuba()
-    try:
-        bsdf = mi.load_dict({"type": "measured", "filename": str(path.resolve())})
-    except Exception as exc:  # Mitsuba raises RuntimeError with its parser's message
-        # its first line says what is wrong; the rest dumps the whole field table
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise BRDFFormatError(path, f"Mitsuba's measured BSDF cannot load it ({first})") from exc
-    description = ""
-    if "description" in fields:
-        dtype, shape, offset = fields["description"]
-        with path.open("rb") as fh:
-            fh.seek(offset)
-            description = fh.read(int(np.prod(shape))).split(b"\0")[0].decode("utf-8", "replace")
-    try:
-        return tabulate_bsdf(
-            bsdf, name=name or path.stem, progress=progress,
-            source=str(path), format="RGL-EPFL tensor", description=description,
-        )
-    except BRDFValueError as exc:  # non-finite values from damaged tables
-        raise BRDFFormatError(path, f"evaluates to unusable values ({exc})") from exc
+    with rgb_variant() as mi:  # the caller's variant is restored after (a spectral one, say)
+        try:
+            bsdf = mi.load_dict({"type": "measured", "filename": str(path.resolve())})
+        except Exception as exc:  # Mitsuba raises RuntimeError with its parser's message
+            # its first line says what is wrong; the rest dumps the whole field table
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise BRDFFormatError(path, f"Mitsuba's measured BSDF cannot load it ({first})") from exc
+        description = ""
+        if "description" in fields:
+            dtype, shape, offset = fields["description"]
+            with path.open("rb") as fh:
+                fh.seek(offset)
+                description = fh.read(int(np.prod(shape))).split(b"\0")[0].decode("utf-8", "replace")
+        try:
+            return tabulate_bsdf(
+                bsdf, name=name or path.stem, progress=progress,
+                source=str(path), format="RGL-EPFL tensor", description=description,
+            )
+        except BRDFValueError as exc:  # non-finite values from damaged tables
+            raise BRDFFormatError(path, f"evaluates to unusable values ({exc})") from exc

@@ -153,3 +153,25 @@ def test_bad_files_have_clear_errors(tmp_path, rgl_dir):
     (tmp_path / "shapes.bsdf").write_bytes(tensor_file(fields))
     with pytest.raises(BRDFFormatError, match="shapes.bsdf: .*Mitsuba") :
         read_brdf(tmp_path / "shapes.bsdf")
+
+
+def test_reading_keeps_a_spectral_callers_variant_and_gives_the_rgb_table(rgl_dir, paper_white, tmp_path):
+    """``measured`` is tabulated in an RGB variant; a caller in ``llvm_ad_spectral`` gets the same
+    table as in RGB and is left in ``llvm_ad_spectral`` (the reader once switched it for good)."""
+    code = (
+        "import sys, numpy as np\n"
+        "import mitsuba as mi\n"
+        "mi.set_variant('llvm_ad_spectral')\n"
+        "from brdfval.mitsuba_env import import_mitsuba\n"
+        "assert import_mitsuba().variant() == 'llvm_ad_spectral'\n"
+        "from brdfval.data.formats.rgl import read_rgl\n"
+        "table = read_rgl(sys.argv[1], progress=False)\n"
+        "np.save(sys.argv[2], table.values)\n"
+        "print('variant after', mi.variant())\n"
+    )
+    target = tmp_path / "values.npy"
+    out = subprocess.run([sys.executable, "-c", code, str(rgl_dir / "paper_white_rgb.bsdf"), str(target)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "variant after llvm_ad_spectral" in out.stdout, out.stdout
+    np.testing.assert_array_equal(np.load(target), paper_white.values)
