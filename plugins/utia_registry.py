@@ -77,7 +77,10 @@ def utia_dict(table: BRDFTable | np.ndarray, *, by_key: bool = False, **options:
     table
         A `BRDFTable` or its ``(3, 6, 48, 6, 48)`` values.
     by_key
-        Register the table (`register_table`) and pass its key instead of a tensor.
+        Register the table (`register_table`) and pass its key instead of a tensor. The
+        registry keeps the table until ``unregister_table(entry["table_key"])`` (a loaded scene
+        has its own copy): call it when the entry will not be loaded again, or a loop making one
+        entry per table keeps every table in memory.
     **options
         Further plugin parameters: ``rotation``, ``scale``, ``grazing``, ``max_albedo``,
         ``two_sided``, ``transpose``, ``sampling``, ``defensive``.
