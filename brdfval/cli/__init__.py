@@ -7,7 +7,9 @@ Failures end in one place, `main`: a brdfval error (`brdfval.errors`) or an oper
 (a folder where a file is wanted, a full disk, no permission) is printed as one line naming the
 file or value, ``brdfval COMMAND: error: ...``, with exit status 1; anything else is a bug, printed
 as one ``internal error`` line with exit status 70 (``BRDFVAL_TRACEBACK=1`` shows the traceback).
-Warnings are printed as one ``warning:`` line each.
+Warnings are printed as one ``warning:`` line each. When the reader of the standard output goes
+away (``brdfval db list | head``) the command stops quietly with status 141 (128 + SIGPIPE), as
+command-line tools do; a broken pipe elsewhere (a serial port) is an error like any other.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import select
+import signal
 import sys
 import warnings
 from collections.abc import Sequence
@@ -23,12 +27,14 @@ from brdfval import __version__
 from brdfval.errors import BRDFValError
 
 __all__ = ["main", "build_parser", "COMMAND_MODULES", "add_command", "error_line", "EXIT_ERROR",
-           "EXIT_INTERNAL"]
+           "EXIT_INTERNAL", "EXIT_STDOUT_CLOSED"]
 
 #: Exit status of a refused input or a failed command.
 EXIT_ERROR = 1
 #: Exit status of an unexpected exception (a bug), as sysexits' EX_SOFTWARE.
 EXIT_INTERNAL = 70
+#: Exit status when the standard output's reader has gone, as a shell reports SIGPIPE.
+EXIT_STDOUT_CLOSED = 128 + signal.SIGPIPE
 
 COMMAND_MODULES: tuple[str, ...] = (
     "brdfval.cli.files",
@@ -101,6 +107,26 @@ def error_line(exc: BaseException) -> str:
     return _one_line(str(exc) or type(exc).__name__)
 
 
+def _stdout_reader_gone() -> bool:
+    """Whether the standard output is a pipe whose reading end has been closed."""
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll (Windows), or no real file descriptor
+        return False
+
+
+def _silence_stdout() -> None:
+    """Point the standard output at /dev/null, so that the interpreter's final flush of what is
+    still buffered does not fail a second time."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -117,7 +143,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.showwarning = show_warning
         try:
-            return int(args.func(args) or 0)
+            status = int(args.func(args) or 0)
+            sys.stdout.flush()  # a closed pipe fails here, not in the interpreter's exit
+            return status
+        except BrokenPipeError as exc:
+            if not _stdout_reader_gone():
+                print(f"{command}: error: {error_line(exc)}", file=sys.stderr)
+                return EXIT_ERROR
+            _silence_stdout()
+            return EXIT_STDOUT_CLOSED
         except (BRDFValError, OSError) as exc:
             print(f"{command}: error: {error_line(exc)}", file=sys.stderr)
             return EXIT_ERROR

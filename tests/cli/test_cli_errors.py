@@ -7,6 +7,7 @@ outputs in odd places, damaged inputs, non-finite arguments, images named for an
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -165,3 +166,31 @@ def test_a_bug_is_one_internal_error_line(monkeypatch, capsys, table_file):
     monkeypatch.setenv("BRDFVAL_TRACEBACK", "1")
     with pytest.raises(ZeroDivisionError):
         main(["info", str(table_file)])
+
+
+def test_a_closed_output_pipe_stops_quietly_and_a_broken_pipe_elsewhere_is_an_error(table_file, monkeypatch,
+                                                                                    capsys):
+    """``brdfval info x.bin | head`` whose reader has gone ends with status 141 and nothing on
+    stderr (it was 'error: Broken pipe', status 1); a BrokenPipeError from anything but the
+    standard output (a serial port, say) stays a one-line error."""
+    import subprocess
+    import sys
+
+    from brdfval.cli import EXIT_ERROR, EXIT_STDOUT_CLOSED
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader is gone before the command writes a byte
+    proc = subprocess.run([sys.executable, "-m", "brdfval", "info", str(table_file)], stdout=write_end,
+                          stderr=subprocess.PIPE, text=True, timeout=300)
+    os.close(write_end)
+    assert proc.returncode == EXIT_STDOUT_CLOSED, proc.stderr
+    assert proc.stderr.strip() == "", proc.stderr
+
+    import brdfval.cli.files as files_cli
+
+    def broken(_args):
+        raise BrokenPipeError(32, "Broken pipe", "/dev/ttyUSB0")
+
+    monkeypatch.setattr(files_cli, "_info", broken, raising=True)
+    assert main(["info", str(table_file)]) == EXIT_ERROR
+    assert "Broken pipe" in _error(capsys)
