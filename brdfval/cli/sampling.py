@@ -34,7 +34,7 @@ from brdfval.sampling.method import (
     parameter_fields,
     reconstruct_splines,
 )
-from brdfval.sampling.registry import open_resources
+from brdfval.sampling.registry import left_out_materials, open_resources
 from brdfval.sampling.resources import Resources
 
 __all__ = ["register", "pattern_paths", "load_db", "add_method_options", "method_options", "sample_count"]
@@ -148,11 +148,14 @@ def _sample(args: argparse.Namespace) -> int:
     if method.kind == "fixed":  # the database's own pattern of each count (its aligned frame)
         patterns = resources.patterns([a for ctx in contexts for a in method.artefacts(ctx)], progress=True)
     else:
-        leave_out = method.leave_one_out and resources.has_database and query.name in resources.database
+        left_out = left_out_materials(method, resources, query)
+        copies = [name for name in left_out if name != query.name]
+        if copies:
+            print(f"left out of the database as the query itself (same values): {', '.join(copies)}")
         patterns = []
         for ctx in contexts:
             ctx.query = query.name
-            ctx.exclude = (query.name,) if leave_out else ()
+            ctx.exclude = left_out
             ctx.truth = query if method.kind == "bound" else None
             patterns.append(method.select(TableMeasurer(query), ctx).pattern)
     for pattern, path in zip(patterns, paths, strict=True):

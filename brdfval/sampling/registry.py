@@ -7,14 +7,18 @@ main job and the live capture all iterate it; none of them names a method. Addin
 module that defines its ``METHOD`` and one line here (or `register_method` at run time).
 
 `sample_table` and `sample_source` run a method from Python: offline against a stored table, or
-sample by sample for a capture.
+sample by sample for a capture. A query is left out of the database it is sampled with
+(`left_out_materials`) when it is one of its materials: by name, or by values, so that a renamed or
+converted copy cannot serve as its own template.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from brdfval.data.database import Database, load_database
 from brdfval.data.table import BRDFTable
@@ -34,6 +38,9 @@ from brdfval.sampling.resources import Resources
 from brdfval.sampling.slices import METHOD as SLICES
 from brdfval.sampling.uniform import METHOD as UNIFORM
 
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
 __all__ = [
     "METHODS",
     "register_method",
@@ -42,6 +49,8 @@ __all__ = [
     "live_methods",
     "reference_method",
     "open_resources",
+    "left_out_materials",
+    "SAME_MATERIAL_RTOL",
     "sample_table",
     "sample_source",
 ]
@@ -105,6 +114,38 @@ def _store_beside(database: Database) -> ArtefactStore:
     return ArtefactStore(default_store_root(database.path), database_digest(database.path))
 
 
+#: Largest relative difference at which a database table counts as the query itself: half
+#: precision's rounding (2^-11, an OpenEXR half copy) with margin. Two measurements of a material
+#: differ by their noise, about 1 % (SPEC), so no distinct measurement comes this close.
+SAME_MATERIAL_RTOL = 1e-3
+
+
+def _same_values(query: NDArray, table: NDArray) -> bool:
+    """Whether ``table`` equals ``query`` to `SAME_MATERIAL_RTOL` at every entry (entries below
+    1e-6 of the table's largest magnitude compared absolutely at that level)."""
+    floor = 1e-6 * float(np.max(np.abs(table)))
+    tolerance = SAME_MATERIAL_RTOL * (np.abs(table) + floor)
+    return bool(np.all(np.abs(query - table) <= tolerance))
+
+
+def left_out_materials(method: SamplingMethod, resources: Resources, query: BRDFTable) -> tuple[str, ...]:
+    """The database materials a leave-one-out method must not use for ``query``.
+
+    "Results of method *proposed1* and *proposed2* were computed with the query material excluded
+    from the database" (Filip & Vavra 2014, Section 7). A material is the query when it has its
+    name or its values (`_same_values`): a copy under another name or in another format
+    (``query.bin`` of ``m076_fabric111``, its EXR) would otherwise be found as the best template
+    of itself. Empty for methods that learn nothing
+    from a database, or without one.
+    """
+    if not (method.leave_one_out and resources.has_database):
+        return ()
+    database = resources.database
+    values = np.asarray(query.values, dtype=np.float64)
+    return tuple(name for k, name in enumerate(database.names)
+                 if name == query.name or _same_values(values, database.values[k]))
+
+
 def sample_table(method: str, query: BRDFTable, db: Any = None, count: int = 1438,
                  parameters: Mapping[str, Any] | None = None, progress: bool = False) -> SamplingResult:
     """Run a method on a stored table, reading it only where the method asks.
@@ -119,7 +160,7 @@ def sample_table(method: str, query: BRDFTable, db: Any = None, count: int = 143
     db
         A `Database`, a database folder, or ``None`` for the built-in database (opened only for
         methods that learn from it). The query is left out of it when it is one of its materials
-        (by name) and the method leaves one out.
+        (by name or by values: `left_out_materials`) and the method leaves one out.
     count
         Number of samples.
     parameters
@@ -128,9 +169,7 @@ def sample_table(method: str, query: BRDFTable, db: Any = None, count: int = 143
     entry = get_method(method)
     params = make_parameters(entry, parameters)
     resources = open_resources(entry, params, db, tables={query.name: query})
-    exclude = ()
-    if entry.leave_one_out and resources.has_database and query.name in resources.database:
-        exclude = (query.name,)
+    exclude = left_out_materials(entry, resources, query)
     context = MethodContext(count=int(count), parameters=params, resources=resources, query=query.name,
                             exclude=exclude, truth=query if entry.kind == "bound" else None,
                             progress=progress)

@@ -219,3 +219,34 @@ def test_without_a_database_folder_the_built_in_one_is_opened_by_default_databas
     resources = open_resources(entry, make_parameters(entry), None)
     assert opened == [] and resources.has_database
     assert resources.database is built_in and opened == [1]
+
+
+def test_a_copy_of_a_database_material_under_another_name_is_left_out(small_db, tmp_path, capsys):
+    """Leave-one-out is by values too: ``query.bin`` of a database material (or its half EXR) was
+    not left out and became its own template. A distinct measurement (1 % noise) is not left out."""
+    from brdfval.data.formats import write_brdf
+    from brdfval.data.table import BRDFTable
+    from brdfval.sampling.registry import left_out_materials
+
+    db_path, names = small_db
+    db = load_database(db_path, build=False)
+    original = db[names[1]]
+    half = BRDFTable(original.values.astype(np.float16).astype(np.float64), name="query")
+    params = make_parameters(METHODS["proposed1"], {"passes": 0})
+    resources = open_resources(METHODS["proposed1"], params, db)
+    assert left_out_materials(METHODS["proposed1"], resources, half) == (names[1],)
+    noise = np.random.default_rng(0).standard_normal(original.values.shape)
+    noisy = BRDFTable(original.values * (1 + 0.01 * noise), name="query")
+    assert left_out_materials(METHODS["proposed1"], resources, noisy) == ()
+    assert left_out_materials(METHODS["uniform"], resources, half) == ()  # learns nothing from the database
+
+    result = sample_table("proposed1", half, db, count=300, parameters={"passes": 0})
+    assert result.pattern.parameters.get("excluded") == [names[1]]
+    assert result.pattern.source_material != names[1]
+
+    copy = write_brdf(BRDFTable(original.values, name="query"), tmp_path / "query.exr")
+    assert main(["sample", "--method", "proposed1", "--brdf", str(copy), "--db", str(db_path),
+                 "--count", "300", "--passes", "0", "--out", str(tmp_path / "p.json")]) == 0
+    said = f"left out of the database as the query itself (same values): {names[1]}"
+    assert said in capsys.readouterr().out
+    assert read_pattern(tmp_path / "p.json").source_material != names[1]
