@@ -388,10 +388,20 @@ def _worker_inputs(results_dir: str, db_path: str) -> tuple[ExperimentResults, A
     return load_results(results_dir), load_database(db_path, build=False)
 
 
-def _section_in_worker(name: str, results_dir: str, db_path: str, *args: Any) -> dict[str, Any]:
-    """`_material_section` in a worker process: the run and the database opened there (once)."""
+def _section_in_worker(name: str, results_dir: str, db_path: str,
+                       *args: Any) -> tuple[dict[str, Any], list[tuple[type[Warning], str]]]:
+    """`_material_section` in a worker process: the run and the database opened there (once).
+
+    Its warnings come back with the section, to be issued in the caller's process: a worker's own
+    would print there in Python's multi-line form, past the command line's one-line ``warning:``.
+    """
+    import warnings
+
     results, db = _worker_inputs(results_dir, db_path)
-    return _material_section(name, results, db, *args)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        section = _material_section(name, results, db, *args)
+    return section, [(w.category, str(w.message)) for w in caught]
 
 
 def _sections(chosen: Sequence[str], results: ExperimentResults, db: Any, assets: Path, args: tuple,
@@ -410,6 +420,7 @@ def _sections(chosen: Sequence[str], results: ExperimentResults, db: Any, assets
                 bar.update(1)
             return sections
         import multiprocessing
+        import warnings
 
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(workers, len(chosen)), mp_context=context) as pool:
@@ -417,7 +428,13 @@ def _sections(chosen: Sequence[str], results: ExperimentResults, db: Any, assets
                        for name in chosen]
             for future in futures:
                 future.add_done_callback(lambda _: bar.update(1))
-            return [f.result() for f in futures]
+            sections = []
+            for future in futures:
+                section, caught = future.result()
+                for category, message in caught:
+                    warnings.warn(message, category, stacklevel=1)
+                sections.append(section)
+            return sections
     finally:
         bar.close()
 
