@@ -53,5 +53,10 @@ __all__ = [
 
 def measured_material(which: int | str, seed: int = 0):
     """The *measured* table of a built-in material: the measurement its database holds, made and
-    resampled now (about a second) instead of read from a folder."""
+    resampled now (about a second) instead of read from a folder.
+
+    Equal to the database's table to about 1e-12 relative, not bit for bit: the resampling's
+    linear algebra runs on as many BLAS threads as the process has, and the sums' order follows
+    them (with one thread, as the database builder's workers, the two are identical).
+    """
     return measured_table(measure_material(which, seed))
