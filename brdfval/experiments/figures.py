@@ -40,6 +40,7 @@ def write_figures(results_dir: str | Path, rows: list[dict[str, Any]], summary: 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     reference = reference_method()
     out = Path(results_dir) / "figures"
@@ -72,6 +73,7 @@ def write_figures(results_dir: str | Path, rows: list[dict[str, Any]], summary: 
         for cat in cats:
             ax.plot([], [], marker="s", ls="", color=cat_colour[cat], label=f"[{cat}]")
         ax.set_xlabel(f"material (sorted by {ref} PSNR)")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # material ranks: no 0.5 with few of them
         ax.set_ylabel("PSNR [dB]")
         ax.set_title(f"Figure 6 analogue: {c} samples, {len(mats)} materials")
         ax.legend(fontsize=7, ncol=2, loc="best")
