@@ -83,6 +83,7 @@ import platform
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as futures_wait
@@ -110,7 +111,7 @@ from brdfval.sampling import PAPER_COUNTS
 from brdfval.sampling.artefacts import ArtefactStore, code_identity, database_digest
 from brdfval.sampling.measurement import SamplingResult, TableMeasurer
 from brdfval.sampling.method import Artefact, MethodContext, SamplingMethod, make_parameters
-from brdfval.sampling.registry import METHODS, default_methods, get_method, reference_method
+from brdfval.sampling.registry import METHODS, database_copies, default_methods, get_method, reference_method
 from brdfval.sampling.resources import Resources
 
 __all__ = [
@@ -278,9 +279,16 @@ def _run_shared(payload: dict[str, Any]) -> dict[str, Any]:
 
 def _context(method: SamplingMethod, parameters: Any, resources: Resources, count: int, material: str,
              query=None, name: str | None = None) -> MethodContext:
-    """What ``method`` may know about the task (leave-one-out, the truth for bounds only)."""
+    """What ``method`` may know about the task (leave-one-out, the truth for bounds only).
+
+    Leave-one-out leaves out the query and the database's copies of it (`database_copies`).
+    """
+    exclude: tuple[str, ...] = ()
+    if method.leave_one_out:
+        copies = database_copies(resources.database).get(material, ()) if resources.has_database else ()
+        exclude = (material, *copies)
     return MethodContext(count=int(count), parameters=parameters, resources=resources, query=material,
-                         exclude=(material,) if method.leave_one_out else (),
+                         exclude=exclude,
                          truth=query if method.kind == "bound" else None, name=name)
 
 
@@ -607,6 +615,12 @@ def _plan(config: EvaluateConfig, out: Path) -> tuple[list[dict], list[dict], di
     cache = Path(config.cache).expanduser() if config.cache is not None else out / "cache"
     store = ArtefactStore(cache, digest)
     resources = Resources(database=db, store=store)
+    copies = {m: c for m, c in database_copies(db).items() if m in materials}
+    if copies:
+        pairs = "; ".join(f"{m} = {', '.join(c)}" for m, c in list(copies.items())[:5])
+        warnings.warn(f"the database at {db_path} holds materials with the same values ({pairs}"
+                      f"{'; ...' if len(copies) > 5 else ''}): each is left out of the others' leave-one-out "
+                      "database as the query itself", stacklevel=2)
     parameters = {m: config.method_parameters(m) for m in methods}
     code = {m: code_identity(METHODS[m].modules + SCORE_MODULES) for m in methods}
     learns = {m: METHODS[m].learns(parameters[m]) for m in methods}

@@ -50,6 +50,7 @@ __all__ = [
     "reference_method",
     "open_resources",
     "left_out_materials",
+    "database_copies",
     "SAME_MATERIAL_RTOL",
     "sample_table",
     "sample_source",
@@ -126,6 +127,31 @@ def _same_values(query: NDArray, table: NDArray) -> bool:
     floor = 1e-6 * float(np.max(np.abs(table)))
     tolerance = SAME_MATERIAL_RTOL * (np.abs(table) + floor)
     return bool(np.all(np.abs(query - table) <= tolerance))
+
+
+@functools.lru_cache(maxsize=4)
+def database_copies(database: Database) -> dict[str, tuple[str, ...]]:
+    """For each material of ``database`` equal to others (`_same_values`), those others.
+
+    A collection holding one measurement twice (a file and its EXR copy) would let each serve as
+    the other's template in a leave-one-out experiment. Candidates are found on 256 fixed entries
+    of every table (a necessary condition of equality there), then compared whole: the cost is
+    one pass over the values, not one per pair.
+    """
+    values = database.values
+    n = len(values)
+    flat = values.reshape(n, -1)
+    floors = 1e-6 * np.max(np.abs(flat), axis=1)
+    probe = np.random.default_rng(0).choice(flat.shape[1], size=min(256, flat.shape[1]), replace=False)
+    sig = flat[:, probe]
+    copies: dict[str, list[str]] = {}
+    for j in range(n):  # one row of the pair matrix per material: (n, 256) each
+        tolerance = SAME_MATERIAL_RTOL * (np.abs(sig[j]) + floors[j])
+        candidates = np.flatnonzero(np.all(np.abs(sig - sig[j]) <= tolerance, axis=1))
+        for i in candidates:
+            if i != j and _same_values(flat[i], flat[j]):
+                copies.setdefault(database.names[j], []).append(database.names[i])
+    return {name: tuple(others) for name, others in copies.items()}
 
 
 def left_out_materials(method: SamplingMethod, resources: Resources, query: BRDFTable) -> tuple[str, ...]:
