@@ -34,6 +34,9 @@ from other sources is refused. Refused before anything is written: two sources w
 files named), a source that does not exist, a folder with nothing importable, a template not among
 the sources, a bad categories file. A source that cannot be read (wrong size, not what its
 extension says) stops the import with an error naming it; what was imported before stays.
+Sources that are one measurement (equal values, `brdfval.data.database.copies`: a file and its
+EXR export) are imported, with one warning naming them: an experiment leaves each out with the
+other.
 """
 
 from __future__ import annotations
@@ -43,16 +46,19 @@ import hashlib
 import json
 import os
 import re
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from brdfval.data.database.copies import database_copies
 from brdfval.data.database.store import (
     DATABASE_FORMAT,
     IMPORT_MANIFEST,
     INDEX_FILE,
     complete_bin,
+    load_database,
     prepare_folder,
     read_json_object,
     refresh_facts,
@@ -407,6 +413,12 @@ def import_collection(
         source="imported by `brdfval db import`",
     )
     write_index(folder, header, materials)
+    copies = database_copies(load_database(folder))
+    if copies:
+        pairs = "; ".join(f"{m} = {', '.join(c)}" for m, c in list(copies.items())[:5])
+        warnings.warn(f"{folder}: sources with the same values, one measurement under several names ({pairs}"
+                      f"{'; ...' if len(copies) > 5 else ''}); an experiment leaves each out with the other",
+                      stacklevel=2)
     return folder
 
 

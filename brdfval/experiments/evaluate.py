@@ -98,6 +98,7 @@ from tqdm.auto import tqdm
 
 from brdfval import __version__
 from brdfval.data.database import load_database
+from brdfval.data.database.copies import database_copies
 from brdfval.data.formats._atomic import ensure_folder, write_text_atomic
 from brdfval.data.formats._lock import LOCK_NAME, folder_lock
 from brdfval.data.formats._owned import read_marker, write_marker
@@ -111,7 +112,7 @@ from brdfval.sampling import PAPER_COUNTS
 from brdfval.sampling.artefacts import ArtefactStore, code_identity, database_digest
 from brdfval.sampling.measurement import SamplingResult, TableMeasurer
 from brdfval.sampling.method import Artefact, MethodContext, SamplingMethod, make_parameters
-from brdfval.sampling.registry import METHODS, database_copies, default_methods, get_method, reference_method
+from brdfval.sampling.registry import METHODS, default_methods, get_method, reference_method
 from brdfval.sampling.resources import Resources
 
 __all__ = [

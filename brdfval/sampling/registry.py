@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
+from typing import Any
 
 from brdfval.data.database import Database, load_database
+from brdfval.data.database.copies import copies_in
 from brdfval.data.table import BRDFTable
 from brdfval.databases import default_database
 from brdfval.errors import BRDFValueError
@@ -38,9 +37,6 @@ from brdfval.sampling.resources import Resources
 from brdfval.sampling.slices import METHOD as SLICES
 from brdfval.sampling.uniform import METHOD as UNIFORM
 
-if TYPE_CHECKING:
-    from numpy.typing import NDArray
-
 __all__ = [
     "METHODS",
     "register_method",
@@ -50,8 +46,6 @@ __all__ = [
     "reference_method",
     "open_resources",
     "left_out_materials",
-    "database_copies",
-    "SAME_MATERIAL_RTOL",
     "sample_table",
     "sample_source",
 ]
@@ -115,61 +109,21 @@ def _store_beside(database: Database) -> ArtefactStore:
     return ArtefactStore(default_store_root(database.path), database_digest(database.path))
 
 
-#: Largest relative difference at which a database table counts as the query itself: half
-#: precision's rounding (2^-11, an OpenEXR half copy) with margin. Two measurements of a material
-#: differ by their noise, about 1 % (SPEC), so no distinct measurement comes this close.
-SAME_MATERIAL_RTOL = 1e-3
-
-
-def _same_values(query: NDArray, table: NDArray) -> bool:
-    """Whether ``table`` equals ``query`` to `SAME_MATERIAL_RTOL` at every entry (entries below
-    1e-6 of the table's largest magnitude compared absolutely at that level)."""
-    floor = 1e-6 * float(np.max(np.abs(table)))
-    tolerance = SAME_MATERIAL_RTOL * (np.abs(table) + floor)
-    return bool(np.all(np.abs(query - table) <= tolerance))
-
-
-@functools.lru_cache(maxsize=4)
-def database_copies(database: Database) -> dict[str, tuple[str, ...]]:
-    """For each material of ``database`` equal to others (`_same_values`), those others.
-
-    A collection holding one measurement twice (a file and its EXR copy) would let each serve as
-    the other's template in a leave-one-out experiment. Candidates are found on 256 fixed entries
-    of every table (a necessary condition of equality there), then compared whole: the cost is
-    one pass over the values, not one per pair.
-    """
-    values = database.values
-    n = len(values)
-    flat = values.reshape(n, -1)
-    floors = 1e-6 * np.max(np.abs(flat), axis=1)
-    probe = np.random.default_rng(0).choice(flat.shape[1], size=min(256, flat.shape[1]), replace=False)
-    sig = flat[:, probe]
-    copies: dict[str, list[str]] = {}
-    for j in range(n):  # one row of the pair matrix per material: (n, 256) each
-        tolerance = SAME_MATERIAL_RTOL * (np.abs(sig[j]) + floors[j])
-        candidates = np.flatnonzero(np.all(np.abs(sig - sig[j]) <= tolerance, axis=1))
-        for i in candidates:
-            if i != j and _same_values(flat[i], flat[j]):
-                copies.setdefault(database.names[j], []).append(database.names[i])
-    return {name: tuple(others) for name, others in copies.items()}
-
-
 def left_out_materials(method: SamplingMethod, resources: Resources, query: BRDFTable) -> tuple[str, ...]:
     """The database materials a leave-one-out method must not use for ``query``.
 
     "Results of method *proposed1* and *proposed2* were computed with the query material excluded
     from the database" (Filip & Vavra 2014, Section 7). A material is the query when it has its
-    name or its values (`_same_values`): a copy under another name or in another format
-    (``query.bin`` of ``m076_fabric111``, its EXR) would otherwise be found as the best template
-    of itself. Empty for methods that learn nothing
-    from a database, or without one.
+    name or its values (`brdfval.data.database.copies.same_values`): a copy under another name or
+    in another format (``query.bin`` of ``m076_fabric111``, its EXR) would otherwise be found as
+    the best template of itself. Empty for methods that learn nothing from a database, or without
+    one.
     """
     if not (method.leave_one_out and resources.has_database):
         return ()
     database = resources.database
-    values = np.asarray(query.values, dtype=np.float64)
-    return tuple(name for k, name in enumerate(database.names)
-                 if name == query.name or _same_values(values, database.values[k]))
+    by_name = (query.name,) if query.name in database else ()
+    return by_name + tuple(n for n in copies_in(database, query.values) if n != query.name)
 
 
 def sample_table(method: str, query: BRDFTable, db: Any = None, count: int = 1438,

@@ -70,9 +70,11 @@ def sources(tmp_path_factory):
 @pytest.fixture(scope="module")
 def imported(tmp_path_factory, sources):
     out = tmp_path_factory.mktemp("imported") / "db"
-    import_collection(
-        [sources["rgl"], sources["files"]], out, categories=sources["categories"], progress=False
-    )
+    # the raw measurement comes as .npz and as .csv: one measurement, said once
+    with pytest.warns(UserWarning, match="one measurement under several names .paper_raw = paper_raw_csv"):
+        import_collection(
+            [sources["rgl"], sources["files"]], out, categories=sources["categories"], progress=False
+        )
     return out
 
 

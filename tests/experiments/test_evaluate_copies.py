@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from brdfval.data.database import load_database, material_names, synthesize_material
+from brdfval.data.database.copies import copies_in, database_copies
 from brdfval.data.formats import read_pattern, write_brdf
 from brdfval.data.table import BRDFTable
 from brdfval.databases.importer import import_collection
 from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
-from brdfval.sampling.registry import database_copies
 
 
 @pytest.fixture(scope="module")
@@ -24,12 +24,21 @@ def collection(tmp_path_factory):
     sources = [write_brdf(synthesize_material(n), root / f"{n}.bin") for n in names]
     twin = BRDFTable(synthesize_material(names[0]).values, name="twin")
     sources.append(write_brdf(twin, root / "twin.exr"))  # float32: equal to 6e-8 relative
-    return import_collection(sources, root / "db", progress=False), names
+    with pytest.warns(UserWarning, match=f"one measurement under several names .*{names[0]} = twin"):
+        folder = import_collection(sources, root / "db", progress=False)
+    return folder, names
 
 
 def test_copies_are_found_and_distinct_materials_are_not(collection):
+    """The import warned (the fixture); the copies are exactly the twin pair, and a copy of a
+    table is found in the database by `copies_in` while a 1 % noisy measurement is not."""
     db_path, names = collection
-    assert database_copies(load_database(db_path)) == {names[0]: ("twin",), "twin": (names[0],)}
+    db = load_database(db_path)
+    assert database_copies(db) == {names[0]: ("twin",), "twin": (names[0],)}
+    values = synthesize_material(names[1]).values
+    assert copies_in(db, values.astype(np.float16)) == (names[1],)
+    noisy = values * (1 + 0.01 * np.random.default_rng(0).standard_normal(values.shape))
+    assert copies_in(db, noisy) == ()
 
 
 def test_evaluate_leaves_the_copy_out_with_the_query(collection, tmp_path):
