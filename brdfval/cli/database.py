@@ -1,4 +1,4 @@
-"""``brdfval db ...``: build, import, list, summarise and picture databases.
+"""``brdfval db ...``: build, import, list, summarise, verify and picture databases.
 
 The built-in database mirrors the paper's 150 measured materials (Filip & Vavra 2014, Section 4,
 Table 1), each specimen measured by a virtual gonioreflectometer and resampled (Section 3); see
@@ -162,6 +162,21 @@ def _summary(args: argparse.Namespace) -> int:
     return 0
 
 
+def _verify(args: argparse.Namespace) -> int:
+    from brdfval.data.database import load_database
+    from brdfval.data.database.copies import database_copies
+
+    folder = resolve_db(args.db, args.seed)
+    db = load_database(folder)
+    db.verify()  # raises naming the first file whose content changed
+    print(f"{folder}: {len(db)} tables match the checksums of index.json")
+    copies = database_copies(db)
+    for name, others in copies.items():
+        print(f"  {name} has the values of {', '.join(others)} (one measurement; experiments leave "
+              "each out with the other)")
+    return 0
+
+
 def _mosaics(args: argparse.Namespace) -> int:
     from brdfval.cli.show import load_table, write_mosaic_sheet
 
@@ -246,6 +261,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the default folder")
     p.add_argument("--no-realism", action="store_true", help="leave out the spectrum and the bound")
     p.set_defaults(func=_summary)
+
+    p = add_command(
+        sub,
+        "verify",
+        "check every table against the checksum index.json recorded, and name tables that are "
+        "copies of one measurement",
+        "brdfval db verify --db ~/brdf/real",
+    )
+    p.add_argument("--db", default=None, help="database folder (default: the cached one)")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the default folder")
+    p.set_defaults(func=_verify)
 
     p = add_command(
         sub,

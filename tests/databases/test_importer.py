@@ -329,3 +329,20 @@ def test_a_categories_file_saved_by_a_spreadsheet_is_read(tmp_path):
     path = tmp_path / "classes.csv"
     path.write_bytes("\ufeffname,category,anisotropy\r\nm003_carpet01,carpet,weak\r\n".encode("utf-8"))
     assert read_categories(path) == {"m003_carpet01": {"category": "carpet", "anisotropy": "weak"}}
+
+
+def test_db_verify_checks_checksums_and_names_copies(imported, tmp_path, capsys):
+    """``db verify``: every table against index.json's checksum; one changed bit is named; the
+    import's two files of one raw measurement are reported as copies."""
+    assert main(["db", "verify", "--db", str(imported)]) == 0
+    out = capsys.readouterr().out
+    assert f"{imported}: {len(load_database(imported))} tables match the checksums" in out
+    assert "paper_raw has the values of paper_raw_csv" in out
+    damaged = Path(shutil.copytree(imported, tmp_path / "damaged"))
+    target = damaged / "paper_white_rgb.bin"
+    data = bytearray(target.read_bytes())
+    data[1000] ^= 1  # the lowest bit of a mantissa: still a finite value
+    target.write_bytes(bytes(data))
+    assert main(["db", "verify", "--db", str(damaged)]) == 1
+    err = capsys.readouterr().err
+    assert str(target) in err and "content differs from the checksum" in err
