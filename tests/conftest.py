@@ -1,7 +1,12 @@
-"""Shared fixtures: small deterministic tables and the path of the real measured RGL files."""
+"""Shared fixtures: small deterministic tables, the path of the real measured RGL files, and a
+fresh interpreter for code that must choose its own Mitsuba variant."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,3 +33,19 @@ def rgl_dir() -> Path:
     if not RGL_DIR.is_dir() or not list(RGL_DIR.glob("*.bsdf")):
         pytest.skip(f"real measured BRDFs not present at {RGL_DIR}")
     return RGL_DIR
+
+
+@pytest.fixture
+def run_python() -> Callable[..., subprocess.CompletedProcess]:
+    """``run_python(code, variant=None, timeout=300)``: run ``code`` in a fresh interpreter, as a
+    user's script (a process sets its Mitsuba variant once), with ``BRDFVAL_VARIANT=variant`` when
+    given; asserts that it exits 0 (showing its stderr) and returns the completed process."""
+
+    def run(code: str, variant: str | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+        env = dict(os.environ) if variant is None else dict(os.environ, BRDFVAL_VARIANT=variant)
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                             timeout=timeout)
+        assert out.returncode == 0, out.stderr[-3000:]
+        return out
+
+    return run

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -202,7 +198,7 @@ def test_traverse_updates_rendering(mi, aniso_table):
     assert history and all(k["cache_hit"] for k in history), "a parameter change recompiled a kernel"
 
 
-def test_scalar_variant_smoke(random_table, tmp_path):
+def test_scalar_variant_smoke(random_table, tmp_path, run_python):
     """scalar_rgb: the plugin loads, evaluates like the JIT variant, samples and renders."""
     path = tmp_path / "t.bin"
     write_brdf(random_table, path)
@@ -228,9 +224,7 @@ def test_scalar_variant_smoke(random_table, tmp_path):
         "assert np.isfinite(image).all() and image[1:3, 1:3].mean() > 0\n"
         "print(v[0], v[1], v[2])\n"
     )
-    env = dict(os.environ, BRDFVAL_VARIANT="scalar_rgb")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
+    out = run_python(code, variant="scalar_rgb", timeout=120)
     got = np.array([float(x) for x in out.stdout.split()[-3:]])
     wi = np.array([0.3, 0.2, 0.9]) / np.linalg.norm([0.3, 0.2, 0.9])
     wo = np.array([-0.2, 0.5, 0.7]) / np.linalg.norm([-0.2, 0.5, 0.7])

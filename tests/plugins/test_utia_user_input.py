@@ -9,10 +9,6 @@ NaN or a list through ``mi.traverse``. Each must be refused at load or update ti
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -128,7 +124,7 @@ def test_complex_or_text_values_are_refused_not_cast(mi, aniso_table):
     assert "values" in params
 
 
-def test_scalar_variant_rotation_and_scale_are_updatable(aniso_table, tmp_path):
+def test_scalar_variant_rotation_and_scale_are_updatable(aniso_table, tmp_path, run_python):
     """scalar_rgb: ``params["rotation"] = 30`` works as in the JIT variants (a float is no
     nanobind object that Mitsuba's `SceneParameters` could assign in place)."""
     from brdfval.data.formats import write_brdf
@@ -156,9 +152,7 @@ def test_scalar_variant_rotation_and_scale_are_updatable(aniso_table, tmp_path):
         "except ValueError as e:\n"
         "    print('refused', e)\n"
     )
-    env = dict(os.environ, BRDFVAL_VARIANT="scalar_rgb")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=180)
-    assert out.returncode == 0, out.stderr[-3000:]
+    out = run_python(code, variant="scalar_rgb", timeout=180)
     first, refused = out.stdout.strip().splitlines()[-2:]
     rotation, got_r, want_r, got_b, want_b = (float(x) for x in first.split())
     assert rotation == 30.0
@@ -167,7 +161,7 @@ def test_scalar_variant_rotation_and_scale_are_updatable(aniso_table, tmp_path):
     assert refused.startswith("refused") and "'rotation' must be a finite number" in refused
 
 
-def test_values_gradient_in_a_spectral_variant_is_refused_at_update(aniso_table, tmp_path):
+def test_values_gradient_in_a_spectral_variant_is_refused_at_update(aniso_table, tmp_path, run_python):
     """``values`` is documented as not differentiable in spectral variants; enabling its gradient
     is refused at ``params.update()`` naming the parameter and the variant, instead of Mitsuba's
     integrator failing later with "not attached to the AD graph"."""
@@ -188,14 +182,12 @@ def test_values_gradient_in_a_spectral_variant_is_refused_at_update(aniso_table,
         "except ValueError as e:\n"
         "    print('refused', e)\n"
     )
-    env = dict(os.environ, BRDFVAL_VARIANT="llvm_ad_spectral")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=180)
-    assert out.returncode == 0, out.stderr[-3000:]
+    out = run_python(code, variant="llvm_ad_spectral", timeout=180)
     last = out.stdout.strip().splitlines()[-1]
     assert "refused" in last and "'values' is not differentiable" in last and "llvm_ad_spectral" in last
 
 
-def test_utia_dict_loads_after_a_variant_switch(iso_table):
+def test_utia_dict_loads_after_a_variant_switch(iso_table, run_python):
     """After ``mi.set_variant(other)`` an entry made by `utia_dict` loads without calling
     ``register()`` by hand (it was Mitsuba's 'Plugin "utia" not found!')."""
     code = (
@@ -208,8 +200,7 @@ def test_utia_dict_loads_after_a_variant_switch(iso_table):
         "mi.set_variant('llvm_ad_mono')\n"
         "print(mi.load_dict(bm.utia_dict(values)))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
-    assert out.returncode == 0, out.stderr[-3000:]
+    out = run_python(code, timeout=180)
     assert "variant='llvm_ad_mono'" in out.stdout
 
 

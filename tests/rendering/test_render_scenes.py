@@ -202,13 +202,10 @@ def test_anisotropy_axis_visible_on_the_cylinder():
     assert _elongation(across) > 5 * _elongation(along)
 
 
-def test_load_scene_and_render_keep_the_variant_the_user_set():
+def test_load_scene_and_render_keep_the_variant_the_user_set(run_python):
     """A user who set ``llvm_ad_mono`` (or spectral) gets scenes and renders in it: `load_scene`
     and `render_brdf` used `import_mitsuba()`, which on its first call switched to the project's
     variant silently. Without a variant set, the project's choice is still made."""
-    import subprocess
-    import sys
-
     code = (
         "import mitsuba as mi\n"
         "mi.set_variant('llvm_ad_mono')\n"
@@ -219,8 +216,7 @@ def test_load_scene_and_render_keep_the_variant_the_user_set():
         "image = render_brdf({'type': 'diffuse'}, 'sphere', spp=1, width=8, height=8)\n"
         "print(mi.variant(), image.shape)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-3000:]
+    out = run_python(code)
     # (Mitsuba's log lines share stdout and may leave colour codes before a line)
     assert "llvm_ad_mono True" in out.stdout and "llvm_ad_mono (8, 8, 1)" in out.stdout, out.stdout
     code = ("from brdfval.rendering.scenes import load_scene\n"
@@ -228,5 +224,4 @@ def test_load_scene_and_render_keep_the_variant_the_user_set():
             "import mitsuba as mi\n"
             "load_scene('sphere', {'type': 'diffuse'}, width=8, height=8, spp=1)\n"
             "print(mi.variant() == variant_report().variant)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0 and out.stdout.strip().endswith("True"), out.stderr[-3000:]
+    assert run_python(code).stdout.strip().endswith("True")
