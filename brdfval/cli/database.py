@@ -187,6 +187,14 @@ def _mosaics(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_database_options(parser: argparse.ArgumentParser,
+                          db_help: str = "database folder (default: the cached one)",
+                          seed_help: str = "seed of the default folder") -> None:
+    """``--db`` and ``--seed``: which database folder a command reads (`resolve_db`)."""
+    parser.add_argument("--db", default=None, help=db_help)
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help=seed_help)
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     db = add_command(
         subparsers,
@@ -244,8 +252,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = add_command(
         sub, "list", "list the materials and their Table-1 properties", "brdfval db list --json | head"
     )
-    p.add_argument("--db", default=None, help="database folder (default: the cached one)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the default folder / specs")
+    _add_database_options(p, seed_help="seed of the default folder / specs")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--params", action="store_true", help="with --json: include model parameters")
     p.set_defaults(func=_list)
@@ -257,8 +264,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "singular-value spectrum and the leave-one-out linear-fit bound",
         "brdfval db summary --db /tmp/brdfdb",
     )
-    p.add_argument("--db", default=None, help="database folder (default: the cached one)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the default folder")
+    _add_database_options(p)
     p.add_argument("--no-realism", action="store_true", help="leave out the spectrum and the bound")
     p.set_defaults(func=_summary)
 
@@ -269,8 +275,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "copies of one measurement",
         "brdfval db verify --db ~/brdf/real",
     )
-    p.add_argument("--db", default=None, help="database folder (default: the cached one)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the default folder")
+    _add_database_options(p)
     p.set_defaults(func=_verify)
 
     p = add_command(
@@ -283,7 +288,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--names", nargs="+", default=None, help=f"materials (default: {' '.join(DEFAULT_SHEET_NAMES)})"
     )
-    p.add_argument("--db", default=None, help="read from this database folder (default: the built-in one)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="database seed")
+    _add_database_options(p, db_help="read from this database folder (default: the built-in one)",
+                          seed_help="database seed")
     p.add_argument("--columns", type=positive_int, default=4, help="mosaics per row")
     p.set_defaults(func=_mosaics)
