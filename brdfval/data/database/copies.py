@@ -44,20 +44,21 @@ def same_values(table: ArrayLike, reference: ArrayLike) -> bool:
     return bool(np.all(np.abs(a - b) <= _tolerance(b, floor)))
 
 
-def _probe_index(size: int) -> NDArray:
-    return np.random.default_rng(0).choice(size, size=min(_PROBES, size), replace=False)
+def _probed(database: Database) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """The database's tables flattened ``(n, m)``, the probed entries' indices, the tables' values
+    there ``(n, probes)`` and each table's absolute floor (`same_values`)."""
+    values = database.values
+    flat = values.reshape(len(values), -1)
+    probe = np.random.default_rng(0).choice(flat.shape[1], size=min(_PROBES, flat.shape[1]), replace=False)
+    return flat, probe, flat[:, probe], 1e-6 * np.max(np.abs(flat), axis=1)
 
 
 def copies_in(database: Database, table: ArrayLike) -> tuple[str, ...]:
     """Names of the materials of ``database`` whose values equal ``table``'s (`same_values`)."""
-    values = database.values
-    flat = values.reshape(len(values), -1)
+    flat, probe, sig, floors = _probed(database)
     query = np.asarray(table, dtype=np.float64).reshape(-1)
     if query.size != flat.shape[1]:
         return ()
-    probe = _probe_index(flat.shape[1])
-    floors = 1e-6 * np.max(np.abs(flat), axis=1)
-    sig = flat[:, probe]
     near = np.all(np.abs(query[probe] - sig) <= _tolerance(sig, floors[:, None]), axis=1)
     return tuple(database.names[k] for k in np.flatnonzero(near) if same_values(query, flat[k]))
 
@@ -77,11 +78,7 @@ def database_copies(database: Database) -> dict[str, tuple[str, ...]]:
 
 
 def _database_copies(database: Database) -> dict[str, tuple[str, ...]]:
-    values = database.values
-    flat = values.reshape(len(values), -1)
-    probe = _probe_index(flat.shape[1])
-    floors = 1e-6 * np.max(np.abs(flat), axis=1)
-    sig = flat[:, probe]
+    flat, _, sig, floors = _probed(database)
     copies: dict[str, list[str]] = {}
     for j in range(len(flat)):
         near = np.all(np.abs(sig - sig[j]) <= _tolerance(sig[j], floors[j]), axis=1)
