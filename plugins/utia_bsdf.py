@@ -52,7 +52,8 @@ name : string
 Numbers and booleans may be given as text (a dictionary's ``"30"``, an XML ``<string>``;
 ``"false"`` is false); text that is not one, a NaN or infinite ``rotation`` or ``scale`` and a
 negative ``scale`` are refused with a `BRDFValueError` naming the parameter, at load and at
-``params.update()``.
+``params.update()``. A refused update changes nothing: the BSDF keeps rendering its last accepted
+``values``, ``scale`` and ``rotation``, and the traversal shows them again.
 
 Exposed through ``mi.traverse``: ``values`` (the table as given; changing it rebuilds the device
 tables on the device; differentiable except in spectral variants), ``scale`` and ``rotation``
@@ -309,6 +310,7 @@ def _define(mi: Any, dr: Any) -> type:
             self.m_max_albedo = options.max_albedo
             self._build()
             self._check_energy()
+            self._keep_accepted()
             flags = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide | mi.BSDFFlags.Anisotropic
             if self.m_two_sided:
                 flags = flags | mi.BSDFFlags.BackSide
@@ -353,6 +355,16 @@ def _define(mi: Any, dr: Any) -> type:
             callback.put("rotation", self.m_rotation, mi.ParamFlags.Differentiable)
 
         def parameters_changed(self, keys: list[str]) -> None:
+            try:
+                self._apply_update(keys)
+            except BRDFValueError:
+                # the traversal has already written the refused value into the BSDF: put the
+                # accepted one back, so that the BSDF renders as before and ``params`` shows it
+                self._restore_accepted()
+                raise
+            self._keep_accepted()
+
+        def _apply_update(self, keys: list[str]) -> None:
             if "scale" in keys or not keys:
                 checked(self.m_scale, "scale", check_scale)
             if "rotation" in keys or not keys:
@@ -370,6 +382,26 @@ def _define(mi: Any, dr: Any) -> type:
                 self._build()
             if arrays.jit:
                 dr.make_opaque(self.m_scale, self.m_rotation, self.m_energy)
+
+        def _keep_accepted(self) -> None:
+            """Remember the traversable values just accepted (JIT arrays are immutable: a
+            reference is a copy; host arrays of scalar variants are copied)."""
+            if arrays.jit:
+                # detached: holding an optimisation's AD graph until the next update is not wanted
+                self.m_accepted = (mi.TensorXf(dr.detach(self.m_values)), mi.Float(dr.detach(self.m_scale)),
+                                   mi.Float(dr.detach(self.m_rotation)))
+            else:
+                self.m_accepted = (mi.TensorXf(np.array(self.m_values)),
+                                   dr.scalar.ArrayXf([current(self.m_scale)]),
+                                   dr.scalar.ArrayXf([current(self.m_rotation)]))
+
+        def _restore_accepted(self) -> None:
+            """Write the last accepted values back in place (the traversal holds these objects)."""
+            for target, accepted in zip((self.m_values, self.m_scale, self.m_rotation), self.m_accepted,
+                                        strict=True):
+                mi.set_property(target, accepted)
+            if arrays.jit:
+                dr.make_opaque(self.m_scale, self.m_rotation)
 
         # --- helpers --------------------------------------------------------------------
         def _front(self, si: Any, wo: Any | None):

@@ -219,3 +219,47 @@ def test_a_missing_table_file_names_where_it_was_looked_for(mi, aniso_table, tmp
         mi.load_file(str(scenes / "m.xml"))
     (scenes / "m900_aniso01.bin").write_bytes((tmp_path / "m900_aniso01.bin").read_bytes())
     assert "UTIABSDF" in str(mi.load_file(str(scenes / "m.xml")))
+
+
+@pytest.mark.parametrize("variant", ["llvm_ad_rgb", "scalar_rgb"])
+def test_a_refused_update_changes_nothing(aniso_table, variant, run_python, tmp_path):
+    """After a refused ``params.update()`` the BSDF renders as before and ``params`` shows the
+    accepted values again (the traversal had already written the refused ones into the BSDF: a
+    NaN ``scale`` rendered NaN until the user set a good one)."""
+    path = tmp_path / "table.npy"
+    np.save(path, aniso_table.values)
+    out = run_python(
+        "import numpy as np, drjit as dr, mitsuba as mi\n"
+        f"mi.set_variant({variant!r})\n"
+        "import brdfval_mitsuba as bm\n"
+        "from brdfval.data.table import BRDFTable\n"
+        f"table = BRDFTable(np.load({str(path)!r}), name='t')\n"
+        "bsdf = mi.load_dict(bm.utia_dict(table, rotation=20.0, scale=0.5))\n"
+        "si = dr.zeros(mi.SurfaceInteraction3f)\n"
+        "si.wi = mi.Vector3f(0.3, 0.2, 0.93)\n"
+        "si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))\n"
+        "wo = mi.Vector3f(-0.4, 0.1, 0.91)\n"
+        "def value():\n"
+        "    return np.array(bsdf.eval(mi.BSDFContext(), si, wo)).ravel()\n"
+        "before = value()\n"
+        "params = mi.traverse(bsdf)\n"
+        "for key, bad in (('scale', float('nan')), ('rotation', float('inf')),\n"
+        "                 ('values', mi.TensorXf(np.full((3, 6, 48, 6, 48), np.nan, np.float32)))):\n"
+        "    params[key] = bad\n"
+        "    try:\n"
+        "        params.update()\n"
+        "    except Exception as e:\n"
+        "        print('refused', key, type(e).__name__)\n"
+        "    assert np.array_equal(value(), before), (key, value(), before)\n"
+        "first = lambda key: float(np.ravel(params[key])[0])\n"
+        "print('scale', first('scale'), 'rotation', first('rotation'),\n"
+        "      'values', tuple(params['values'].shape))\n"
+        "params['scale'] = 1.0\n"
+        "params.update()\n"
+        "assert np.allclose(value(), 2 * before, rtol=1e-5)\n"
+        "print('ok')\n")
+    lines = out.stdout.strip().splitlines()
+    assert lines[-5:-2] == ["refused scale BRDFValueError", "refused rotation BRDFValueError",
+                            "refused values BRDFValueError"]
+    assert lines[-2] == "scale 0.5 rotation 20.0 values (3, 6, 48, 6, 48)"
+    assert lines[-1] == "ok"
