@@ -1053,8 +1053,12 @@ def format_recommendations(summary: dict[str, Any]) -> str:
     statistics = summary.get("statistics") or {}
     lines = [f"which method (paired over materials; a difference holds when {statistics.get('holds', '?')}):"]
     for r in statistics.get("recommendations", []):
-        low, high = (f"{x:.2f}" if x is not None else "-" for x in (r["ci_low"], r["ci_high"]))
-        line = f"  {r['scope']:<15} {r['count']:>5}: {r['method']} {r['mean_psnr']:.2f} dB [{low}, {high}]"
+        if r["ci_low"] is None and r["ci_high"] is None:
+            interval = f"(n = {r['n']}: too few materials for an interval)"
+        else:
+            low, high = (f"{x:.2f}" if x is not None else "-" for x in (r["ci_low"], r["ci_high"]))
+            interval = f"[{low}, {high}]"
+        line = f"  {r['scope']:<15} {r['count']:>5}: {r['method']} {r['mean_psnr']:.2f} dB {interval}"
         if r["tied"]:
             line += f", not distinguished from {', '.join(r['tied'])}"
         elif r["runner_up"] is not None:

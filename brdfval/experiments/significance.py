@@ -17,6 +17,13 @@ methods A and B, with ``d_k = PSNR_A(k) - PSNR_B(k)`` over the materials ``k`` s
 * a difference **holds** when the corrected p-value is below ``alpha`` (0.05) *and* the interval
   excludes 0 (both the rank test and the mean agree).
 
+Intervals are given only from `smallest_decisive_n` materials on (6 at ``alpha = 0.05``): with
+fewer, the exact signed-rank test cannot reach ``alpha`` even when one method is better on every
+material (its smallest two-sided p-value is ``2 / 2^n``), and a bootstrap of so few values returns
+little more than their range (two materials have three distinct resamples), which a "95 %
+interval" would overstate. A category of the built-in database with 2 to 4 materials (paper,
+wallpaper, plaster, others) gets its best mean, no interval, and every other method as tied.
+
 Differences below `TIE_DB` are zero (floating-point noise between identical reconstructions), so
 two identical methods never differ: p = 1, interval [0, 0], win rate 0.5.
 
@@ -44,6 +51,7 @@ __all__ = [
     "N_RESAMPLES",
     "TIE_DB",
     "ALL",
+    "smallest_decisive_n",
     "PairedComparison",
     "Recommendation",
     "holm",
@@ -145,14 +153,29 @@ def _seed(*parts: Any) -> int:
     return int.from_bytes(hashlib.sha256(repr(parts).encode()).digest()[:8], "little")
 
 
+def smallest_decisive_n(alpha: float = ALPHA) -> int:
+    """Fewest pairs at which the exact two-sided Wilcoxon signed-rank test can give ``p < alpha``.
+
+    Its smallest p-value, every difference of one sign, is ``2 / 2^n``: 6 pairs at ``alpha = 0.05``
+    (``p = 0.031``; 5 give 0.0625).
+    """
+    if not 0.0 < alpha < 1.0:
+        raise ValueError(f"alpha must be in (0, 1), got {alpha}")
+    n = 1
+    while 2.0 ** (1 - n) >= alpha:
+        n += 1
+    return n
+
+
 def mean_interval(x: ArrayLike, seed: int = 0, n_resamples: int = N_RESAMPLES,
-                  method: str = "BCa") -> tuple[float, float]:
+                  method: str = "BCa", min_n: int = 2) -> tuple[float, float]:
     """Bootstrap 95 % interval of the mean of ``x`` (`scipy.stats.bootstrap`).
 
-    A constant sample has the interval ``[x, x]``; fewer than 2 values give ``(nan, nan)``.
+    A constant sample has the interval ``[x, x]``; fewer than ``min_n`` values (at least 2) give
+    ``(nan, nan)``.
     """
     x = np.asarray(x, dtype=np.float64).ravel()
-    if x.size < 2:
+    if x.size < max(2, min_n):
         return (math.nan, math.nan)
     if np.ptp(x) == 0:
         return (float(x[0]), float(x[0]))
@@ -161,13 +184,13 @@ def mean_interval(x: ArrayLike, seed: int = 0, n_resamples: int = N_RESAMPLES,
     return (float(ci.low), float(ci.high))
 
 
-def paired_difference(a: ArrayLike, b: ArrayLike, seed: int = 0,
-                      n_resamples: int = N_RESAMPLES) -> dict[str, float]:
+def paired_difference(a: ArrayLike, b: ArrayLike, seed: int = 0, n_resamples: int = N_RESAMPLES,
+                      min_n: int = 2) -> dict[str, float]:
     """Paired statistics of ``a - b`` (PSNR of two methods on the same materials).
 
     Pairs where either value is not finite are left out. Returns ``n``, ``mean_difference``,
-    ``ci_low``, ``ci_high``, ``win_rate`` and the uncorrected Wilcoxon ``p_value`` (1 when every
-    difference is a tie, NaN without pairs).
+    ``ci_low``, ``ci_high`` (NaN from fewer than ``min_n`` pairs), ``win_rate`` and the
+    uncorrected Wilcoxon ``p_value`` (1 when every difference is a tie, NaN without pairs).
     """
     a = np.asarray(a, dtype=np.float64).ravel()
     b = np.asarray(b, dtype=np.float64).ravel()
@@ -182,7 +205,7 @@ def paired_difference(a: ArrayLike, b: ArrayLike, seed: int = 0,
                 "win_rate": math.nan, "p_value": math.nan}
     win_rate = float((np.sum(d > 0) + 0.5 * np.sum(d == 0)) / n)
     p = 1.0 if not np.any(d) else float(stats.wilcoxon(d, zero_method="wilcox").pvalue)
-    low, high = mean_interval(d, seed, n_resamples)
+    low, high = mean_interval(d, seed, n_resamples, min_n=min_n)
     return {"n": n, "mean_difference": float(d.mean()), "ci_low": low, "ci_high": high,
             "win_rate": win_rate, "p_value": p}
 
@@ -195,7 +218,8 @@ def compare_pairs(psnr: Mapping[str, Mapping[str, float]], pairs: Sequence[tuple
     for a, b in pairs:
         mats = sorted(set(psnr.get(a, {})) & set(psnr.get(b, {})))
         raw.append(paired_difference([psnr[a][m] for m in mats], [psnr[b][m] for m in mats],
-                                     seed=_seed(scope, count, a, b), n_resamples=n_resamples))
+                                     seed=_seed(scope, count, a, b), n_resamples=n_resamples,
+                                     min_n=smallest_decisive_n(alpha)))
     adjusted = holm([r["p_value"] for r in raw])
     out = []
     for (a, b), r, p_adj in zip(pairs, raw, adjusted, strict=True):
@@ -275,7 +299,8 @@ def recommend(rows: Sequence[Mapping[str, Any]], methods: Sequence[str], counts:
             family = compare_pairs(table, [(best, m) for m in ranked[1:]], scope, c, alpha, n_resamples)
             comparisons += family
             values = [v for v in table[best].values() if math.isfinite(v)]
-            low, high = mean_interval(values, _seed(scope, c, best), n_resamples)
+            low, high = mean_interval(values, _seed(scope, c, best), n_resamples,
+                                      min_n=smallest_decisive_n(alpha))
             first = family[0] if family else None
             recs.append(Recommendation(
                 scope=scope, count=int(c), method=best, n=len(values), mean_psnr=means[best],
@@ -299,5 +324,6 @@ def describe_statistics(alpha: float = ALPHA, n_resamples: int = N_RESAMPLES) ->
                       "other method within a category)",
         "alpha": float(alpha),
         "holds": "corrected p < alpha and the interval excludes 0",
+        "min_materials": smallest_decisive_n(alpha),
         "ties_below_db": TIE_DB,
     }

@@ -62,7 +62,7 @@ from brdfval.sampling import METHODS
 from brdfval.sampling.artefacts import database_digest
 
 __all__ = ["build_report", "is_ranked", "choose_detail_count", "replace_folder", "REPORT_MARKER",
-           "report_folder_problem"]
+           "report_folder_problem", "NO_INTERVAL"]
 
 #: The manifest that makes a folder a brdfval report (see the module notes).
 REPORT_MARKER = ".brdfval-report.json"
@@ -145,7 +145,14 @@ def _top_groups(statistics: dict[str, Any]) -> dict[int, set[str]]:
             for r in statistics.get("recommendations", []) if r["scope"] == ALL}
 
 
+NO_INTERVAL = "(too few materials for an interval)"
+
+
 def _interval(low: float | None, high: float | None, digits: int = 2) -> str:
+    """``[low, high]``; `NO_INTERVAL` where the statistics gave none (fewer materials than the
+    signed-rank test can decide on, `brdfval.experiments.significance.smallest_decisive_n`)."""
+    if low is None and high is None:
+        return NO_INTERVAL
     return f"[{_fmt(low, digits)}, {_fmt(high, digits)}]"
 
 

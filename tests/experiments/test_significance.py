@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -22,6 +23,7 @@ from brdfval.experiments.significance import (
     mean_interval,
     paired_difference,
     recommend,
+    smallest_decisive_n,
 )
 from brdfval.sampling import METHODS
 
@@ -160,3 +162,35 @@ def test_negative_control_through_evaluate(tmp_path, twin_method):
     assert any(r["scope"] == ALL for r in stats_["recommendations"])
     text = format_recommendations(summary)
     assert f"{ALL}" in text and " 297: " in text
+    # six materials over several categories: every category has fewer than six
+    lines = text.splitlines()[1:]
+    assert len(lines) == len(stats_["recommendations"]) > 1
+    assert all(("too few materials" in line) != line.strip().startswith(ALL) for line in lines)
+
+
+def test_smallest_decisive_n_is_where_the_exact_test_can_reach_alpha():
+    """Every difference of one sign is the most extreme outcome: ``p = 2 / 2^n`` exactly."""
+    assert smallest_decisive_n(0.05) == 6 and smallest_decisive_n(0.01) == 8
+    for n in (5, 6):
+        p = stats.wilcoxon(np.arange(1.0, n + 1), method="exact").pvalue
+        assert p == pytest.approx(2.0 ** (1 - n))
+        assert (p < 0.05) == (n >= smallest_decisive_n(0.05))
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_too_few_materials_give_no_interval_and_no_holding_difference(n):
+    """Two to five materials (the built-in database's paper, wallpaper, plaster and others): a
+    method better on every one of them by 3 dB is reported without an interval (a bootstrap of
+    2 values gave [min, max] as a "95 % interval") and does not hold; from 6 on it does."""
+    mats = [str(i) for i in range(n)]
+    base = np.linspace(30.0, 40.0, n)
+    table = {"a": dict(zip(mats, base + 3.0 + 0.1 * np.arange(n), strict=True)),
+             "b": dict(zip(mats, base, strict=True))}
+    cats = dict.fromkeys(mats, "paper")
+    recs, comps = recommend(_rows(table, categories=cats), ["a", "b"], [466])
+    assert all(math.isnan(c.ci_low) and math.isnan(c.ci_high) and not c.holds for c in comps)
+    assert all(math.isnan(r.ci_low) and r.tied == ("b",) for r in recs)
+    more = [str(i) for i in range(6)]
+    table6 = {"a": {m: 33.0 + int(m) + 0.1 * int(m) for m in more}, "b": {m: 30.0 + int(m) for m in more}}
+    (c,) = compare_methods(_rows(table6), ["a", "b"], [466])
+    assert c.holds and c.ci_low > 0

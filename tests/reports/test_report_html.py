@@ -14,6 +14,7 @@ from brdfval.errors import BRDFFormatError
 from brdfval.imaging import read_png
 from brdfval.reports import build_report, load_results
 from brdfval.reports.browser import check_page
+from brdfval.reports.report import NO_INTERVAL
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +98,9 @@ def test_which_differences_are_real(rendered_report, complete_results):
     assert set(shown) == {r["scope"] for r in stats["recommendations"]} >= {"all materials", "fabric", "wood"}
     for r in stats["recommendations"]:
         cell = shown[r["scope"]][summary["counts"].index(r["count"])]
-        interval = "[{}, {}]".format(*("—" if x is None else f"{x:.2f}" for x in (r["ci_low"], r["ci_high"])))
+        bounds = (r["ci_low"], r["ci_high"])
+        interval = (NO_INTERVAL if bounds == (None, None) else
+                    "[{}, {}]".format(*("—" if x is None else f"{x:.2f}" for x in bounds)))
         assert cell.startswith(f"{r['method']} {r['mean_psnr']:.2f} dB {interval}")
         assert all(m in cell for m in r["tied"])
     for count in summary["counts"]:
