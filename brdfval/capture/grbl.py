@@ -251,8 +251,22 @@ class GrblConnection(SerialLine):
             if line is not None:
                 return line
         raise ReplyTimeout(
-            f"no GRBL welcome message after a soft reset on {self.port.port!r} within {self.timeout} s"
+            f"no GRBL welcome message after a soft reset on {self.port.port!r} within {self.timeout} s: "
+            + self._identify_hint()
         )
+
+    def _identify_hint(self) -> str:
+        """What the lines received say about a port that never printed GRBL's welcome message."""
+        port = self.port.port
+        if not self.messages:
+            return (f"nothing answered: is {port!r} a GRBL controller's port (a Zaber controller: dialect "
+                    f"'zaber', --dialect zaber), is it on and at {self.port.baudrate} baud?")
+        first = self.messages[0]
+        if any(line.startswith(("@", "!", "#")) for line in self.messages):
+            return (f"{port!r} answers as a Zaber ASCII device ({first!r}): use dialect 'zaber' "
+                    "(--dialect zaber)")
+        return (f"what answers on {port!r} ({first!r}) is not GRBL: is it the motion controller's port "
+                "(not the camera's)?")
 
     def _response(self, line: str, wait: float, messages: list[str]) -> str | None:
         """Read until the response to ``line``: ``"ok"``, or None (nothing, or a garbled line)."""

@@ -171,6 +171,8 @@ class ZaberConnection(SerialLine):
         self.require_checksums: set[int] = set()
         self.notices: list[str] = []
         self.alerts: list[str] = []
+        #: the first lines received that were not Zaber replies, alerts or info (`identify_hint`)
+        self.received: list[str] = []
         try:
             self.port.reset_input_buffer()
         except (serial.SerialException, OSError) as exc:
@@ -266,6 +268,8 @@ class ZaberConnection(SerialLine):
                 parsed = ZaberReply.parse(line, require_checksum=device in self.require_checksums)
                 if parsed is None:
                     problem = f"garbled reply {line!r}"
+                    if len(self.received) < 8:
+                        self.received.append(line)
                     continue
                 if parsed.message_id != mid or parsed.device != device:
                     continue  # a late reply to an earlier command
@@ -302,9 +306,31 @@ class ZaberConnection(SerialLine):
             return reply
         kind = "idempotent, retried" if idempotent else "not idempotent, not retried"
         raise ReplyTimeout(
-            f"Zaber device {device} axis {axis}: {problem} to {text!r} within {self.timeout} s "
-            f"({attempts} attempt(s), {kind})"
+            f"Zaber device {device} axis {axis} on {self.port.port!r}: {problem} to {text!r} within "
+            f"{self.timeout} s ({attempts} attempt(s), {kind})"
         )
+
+    def identify_hint(self, device: int) -> str:
+        """What the lines received so far say about the port, for a connection nothing answered.
+
+        A GRBL controller answers a Zaber command with ``error:N`` (or ``ok``); a port where
+        nothing answers is the wrong port, a device switched off, another baud rate, or one
+        speaking Zaber's Binary protocol.
+        """
+        port = self.port.port
+        if not self.received:
+            return (f"nothing answered on {port!r}: is it the motion controller's port, is the controller "
+                    f"on, at {self.port.baudrate} baud and in the ASCII protocol, with device number "
+                    f"{device}?")
+        first = self.received[0]
+        if any(line.startswith("@") for line in self.received):
+            return (f"replies on {port!r} look like a Zaber device's but do not parse ({first!r}): check the "
+                    f"cable and that the controller runs at {self.port.baudrate} baud")
+        if any(line == "ok" or line.startswith(("error:", "ALARM:", "Grbl", "<Idle", "<Alarm", "[MSG:"))
+               for line in self.received):
+            return f"{port!r} answers as a GRBL controller ({first!r}): use dialect 'grbl' (--dialect grbl)"
+        return (f"what answers on {port!r} ({first!r}) is not a Zaber ASCII device: is it the motion "
+                "controller's port (not the camera's)?")
 
 
 #: Names of the flags that stop a run (zaber-motion ``WarningFlags``).
@@ -395,7 +421,10 @@ class ZaberMotion(MotionController):
         self._encoder = np.array([a.encoder for a in rig.axes])
         self.cleared: list[str] = []
         self._homings = 0
-        conn.use_checksums(device, checksums)
+        try:
+            conn.use_checksums(device, checksums)
+        except ReplyTimeout as exc:  # the first exchange: is a Zaber device on this port at all?
+            raise ReplyTimeout(f"{exc}: {conn.identify_hint(device)}") from exc
         self._clear_warnings()
         for zaxis, a in zip(self.axes, rig.axes, strict=True):
             lo, hi = zaxis.limit_min, zaxis.limit_max

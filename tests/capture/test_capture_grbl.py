@@ -342,3 +342,23 @@ def test_end_of_run_limit_pin_check():
         m.home()
         found = m.end_of_run_check()
     assert len(found) == 1 and "light_elevation" in found[0] and "lost" in found[0]
+
+
+@pytest.mark.parametrize(
+    "on_open, words",
+    [
+        (b"", r"on 'replay'.*nothing answered: is 'replay' a GRBL controller's port.*--dialect zaber"),
+        (b"!01 1 IDLE --\r\n", r"'replay' answers as a Zaber ASCII device.*'!01 1 IDLE --'.*dialect zaber"),
+        (b"ERR unknown command\r\n", r"\('ERR unknown command'\) is not GRBL"),
+    ],
+    ids=["silent", "zaber", "other"],
+)
+def test_a_port_without_grbl_is_named_with_what_answered(on_open, words):
+    """GRBL prints its welcome message after a soft reset, ctrl-x (``commands.md``, "ASCII
+    Realtime Command Descriptions"; ``interface.md``, "Welcome Message"); a Zaber device ignores
+    the byte (ASCII Protocol Manual: characters outside the protocol are discarded) and sends
+    only its own ``@``/``!``/``#`` lines. The error says what answered and which dialect to use;
+    before, it said only that no welcome message came."""
+    exchanges = [(b"\x18", b"")] * 3
+    with expected_protocol(exchanges, on_open=on_open) as port, pytest.raises(ReplyTimeout, match=words):
+        GrblConnection(port, timeout=0.05, retries=2, reset_wait_s=0.05)

@@ -302,3 +302,26 @@ def test_ports_are_opened_exclusively():
     finally:
         os.close(master)
         os.close(slave)
+
+
+@pytest.mark.parametrize(
+    "answer, words",
+    [
+        (b"error:9\r\n", r"on 'replay'.*'error:9'.*answers as a GRBL controller.*--dialect grbl"),
+        (b"", r"nothing answered on 'replay': is it the motion controller's port"),
+        (b"ERR unknown command\r\n", r"'ERR unknown command'\) is not a Zaber ASCII device"),
+    ],
+    ids=["grbl", "silent", "other"],
+)
+def test_a_port_without_a_zaber_device_is_named_with_what_answered(answer, words):
+    """The first exchange of a connection names the port and what came back: a GRBL controller
+    answers a line it cannot parse with ``error:N`` (gnea/grbl ``doc/markdown/interface.md``,
+    "Grbl Response Messages"; ``error:9`` while locked in the alarm state of a power-up), never
+    with a Zaber reply ``@dd a id OK|RJ ...`` (ASCII Protocol Manual, "Message Format"). Before,
+    the error read "Zaber device 1 axis 0: garbled reply 'error:9'", naming neither the port nor
+    the dialect the controller speaks."""
+    s = Script(checksums=False)
+    for _ in range(3):
+        s.x("1 0", "set comm.checksum 1", answer)
+    with expected_protocol(s.items) as port, pytest.raises(ReplyTimeout, match=words):
+        motion(port)
