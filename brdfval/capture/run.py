@@ -90,6 +90,7 @@ __all__ = [
     "FixedPattern",
     "Instrument",
     "connect",
+    "check_run_folder",
     "run_capture",
     "resume_capture",
     "results_from_journal",
@@ -615,6 +616,38 @@ def _white_reflectance(run_dir: Path) -> float:
     return float(meta.get("white_reflectance", 0.99))
 
 
+def _check_plan_samples(run_dir: Path, plan: CapturePlan, records: list[dict[str, Any]]) -> None:
+    """Refuse a journal holding samples its run's plan does not have (a journal of another run).
+
+    A run of a plan (``run.json`` ``source`` "plan") journals only the plan's samples and, marked
+    ``extra``, the other nodes of its swept slices; a sample of neither came from another run's
+    journal (copied or restored by hand) and would enter the table as if measured here. A live
+    method's samples are its own choice, so its runs are not checked.
+
+    Raises
+    ------
+    BRDFFormatError
+        Naming the journal, the first such record's line and how many there are.
+    """
+    try:
+        source = json.loads((run_dir / "run.json").read_text()).get("source")
+    except (OSError, ValueError, AttributeError):
+        source = None
+    if source != "plan":
+        return
+    keys = set(plan.sample_keys())
+    foreign = [(n, r["key"]) for n, r in enumerate(records, start=1)
+               if r["type"] == "sample" and not r.get("extra") and r["key"] not in keys]
+    if foreign:
+        line, key = foreign[0]
+        raise BRDFFormatError(
+            run_dir / JOURNAL_NAME,
+            f"line {line} is a sample at {key} (theta_i, phi_i, theta_v, phi_v) that "
+            f"{run_dir / 'plan.json'} does not hold ({len(foreign)} such sample records): a journal of "
+            "another run? Nothing was measured or changed; put this run's own journal back",
+        )
+
+
 def results_from_journal(
     run_dir: str | Path, plan: CapturePlan | None = None, assemble: bool = True
 ) -> tuple[BRDFTable | None, NDArray, NDArray, dict]:
@@ -647,6 +680,7 @@ def _results(
         records = journal.records
     finally:
         journal.close()
+    _check_plan_samples(run_dir, plan, records)
     samples, duplicates = unique_samples(records)
     if not samples:
         raise BRDFFormatError(
@@ -791,6 +825,34 @@ def _execute(
 _RUN_START_FILES = {LOCK_NAME, "plan.json", "run.json"}
 
 
+def check_run_folder(run_dir: str | Path) -> None:
+    """Refuse a ``run_dir`` a new run cannot start in (nothing is created or changed).
+
+    A new run starts in a missing or empty folder, or one holding only what a start that failed
+    early left (`_RUN_START_FILES`). `run_capture` checks under the folder's lock; a caller may
+    check before taking the lock, so that a refused folder is not given a lock file.
+
+    Raises
+    ------
+    BRDFValueError
+        The folder holds a run journal (continue it with `resume_capture`).
+    BRDFPathError
+        ``run_dir`` is a file, or holds files not a run's.
+    """
+    run_dir = Path(run_dir)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise BRDFPathError(run_dir, "is a file, not a folder: a capture starts in a new or empty folder")
+    if not run_dir.exists():
+        return
+    if (run_dir / JOURNAL_NAME).exists():
+        raise BRDFValueError(f"{run_dir} already holds a run journal; use resume_capture / "
+                             "`capture resume`")
+    foreign = sorted(p.name for p in run_dir.iterdir() if p.name not in _RUN_START_FILES)
+    if foreign:
+        raise BRDFPathError(run_dir, f"holds {foreign[0]}{' and more' if len(foreign) > 1 else ''}, "
+                                     "not a run's: a capture starts in a new or empty folder")
+
+
 def run_capture(
     plan: CapturePlan,
     instrument: Instrument,
@@ -817,13 +879,7 @@ def run_capture(
     if (source is None or isinstance(source, FixedPattern)) and plan.count == 0:
         raise BRDFValueError(f"the plan for {run_dir} has no samples: nothing to capture")
     with folder_lock(run_dir, "brdfval capture run"):
-        if (run_dir / JOURNAL_NAME).exists():
-            raise BRDFValueError(f"{run_dir} already holds a run journal; use resume_capture / "
-                                 "`capture resume`")
-        foreign = sorted(p.name for p in run_dir.iterdir() if p.name not in _RUN_START_FILES)
-        if foreign:
-            raise BRDFPathError(run_dir, f"holds {foreign[0]}{' and more' if len(foreign) > 1 else ''}, "
-                                         "not a run's: a capture starts in a new or empty folder")
+        check_run_folder(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         if plan_path is not None:
             shutil.copyfile(plan_path, run_dir / "plan.json")
@@ -867,6 +923,7 @@ def _resume_locked(
     journal = Journal(run_dir / JOURNAL_NAME)
     finished = any(r["type"] == "end" for r in journal.records)
     journal.close()
+    _check_plan_samples(run_dir, plan, journal.records)  # before anything moves
     if (source is None or isinstance(source, FixedPattern)) and plan.count == 0:
         raise BRDFValueError(f"{run_dir / 'plan.json'} has no samples: nothing to capture")
     if finished:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import signal
 import sys
 import threading
+from collections.abc import Iterator
 
 from brdfval.cli import add_command
 from brdfval.cli._arguments import (
@@ -216,6 +218,43 @@ def _report(result) -> None:
         print(f"  check: {check}")
 
 
+@contextlib.contextmanager
+def _run_folder(out: str, command: str) -> Iterator[None]:
+    """Hold the lock of a run folder for the block (taken before the port is opened).
+
+    A new run's folder is checked first (`brdfval.capture.run.check_run_folder`), so that a
+    refused folder is not given a lock file; a folder this command created and that still holds
+    nothing but its lock when the block fails (a controller that did not answer) is removed
+    again. A Ctrl-C says how to continue once the journal exists.
+    """
+    from pathlib import Path
+
+    from brdfval.capture.journal import JOURNAL_NAME
+    from brdfval.capture.run import check_run_folder
+    from brdfval.data.formats._lock import LOCK_NAME, folder_lock
+
+    folder = Path(out)
+    new = command.endswith(" run")
+    if new:
+        check_run_folder(folder)
+    made = [f for f in (folder, *folder.parents) if not f.exists()]  # what the lock will create
+    with folder_lock(folder, command):
+        try:
+            yield
+        except KeyboardInterrupt:
+            if (folder / JOURNAL_NAME).exists():
+                print(f"brdfval capture: stopped; the journal in {folder} holds every sample measured: "
+                      f"continue with `brdfval capture resume {folder}`", file=sys.stderr)
+            raise
+        except BaseException:
+            if made and {p.name for p in folder.iterdir()} <= {LOCK_NAME}:
+                with contextlib.suppress(OSError):
+                    (folder / LOCK_NAME).unlink()
+                    for f in made:  # the folder, then the parents made for it (rmdir: only if empty)
+                        f.rmdir()
+            raise
+
+
 def _live_source(spec: dict | None):
     """A live method's sample source from its run.json description (None: the plan's samples)."""
     if not spec:
@@ -241,9 +280,7 @@ def _run(args: argparse.Namespace) -> int:
         raise BRDFValueError("--live needs --count (the number of samples the method may take)")
     source = _live_source(live)
     _check_camera(args)
-    from brdfval.data.formats._lock import folder_lock
-
-    with folder_lock(args.out, "brdfval capture run"):  # before the port is opened
+    with _run_folder(args.out, "brdfval capture run"):  # before the port is opened
         inst = _connect(args, plan.rig)
         try:
             result = run_capture(
@@ -282,9 +319,7 @@ def _resume(args: argparse.Namespace) -> int:
             setattr(args, key, meta.get(key))
     plan = read_plan(run_dir / "plan.json")
     _check_camera(args)
-    from brdfval.data.formats._lock import folder_lock
-
-    with folder_lock(run_dir, "brdfval capture resume"):  # before the port is opened
+    with _run_folder(args.run_dir, "brdfval capture resume"):  # before the port is opened
         inst = _connect(args, plan.rig)
         try:
             result = resume_capture(run_dir, inst, progress=not args.quiet,

@@ -196,3 +196,28 @@ def test_live_method_from_the_command_line(tmp_path, capsys, toy_live_method):
     assert meta["live"]["method"] == "toy" and meta["source"] == "StepSource"
     assert main(argv[:-4] + ["--live", "toy"]) == 1
     assert "--live needs --count" in capsys.readouterr().err
+
+
+def test_a_refused_or_failed_start_leaves_the_folders_as_they_were(tmp_path, capsys):
+    """A start refused before anything is measured adds nothing: a folder of someone else's files
+    gets no lock file, and a folder the command made for a controller that is not there (or is
+    refused) is removed again. Before, both were left holding a ``.brdfval.lock``."""
+    from brdfval.capture.planner import make_plan, write_plan
+
+    rig = Rig.default()
+    pattern = SamplingPattern(reciprocal_positions()[[5, 500, 5000]], method="uniform")
+    plan = write_plan(make_plan(rig, pattern), tmp_path / "plan.json")
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / "notes.txt").write_text("mine\n")
+    with GonioSimulator(builtin_material("sim_anisotropic"), rig, dialect="grbl", grbl_axes=3) as sim:
+        base = ["capture", "run", "--plan", str(plan), "--quiet", "--dialect", "grbl"]
+        assert main([*base, "--port", sim.url, "--out", str(theirs)]) == 1
+        assert "holds notes.txt, not a run's" in capsys.readouterr().err
+        assert sorted(p.name for p in theirs.iterdir()) == ["notes.txt"]
+        assert main([*base, "--port", sim.url, "--out", str(tmp_path / "new" / "run")]) == 1
+        assert "3 axes (XYZ)" in capsys.readouterr().err
+        assert main([*base, "--port", "/dev/nonexistent-tty", "--camera-port", sim.camera_port,
+                     "--out", str(tmp_path / "run2")]) == 1
+        assert "cannot open serial port" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists() and not (tmp_path / "run2").exists()

@@ -17,11 +17,12 @@ import pytest
 from brdfval.capture.journal import read_journal
 from brdfval.capture.planner import make_plan, write_plan
 from brdfval.capture.rig import Rig
-from brdfval.capture.run import run_capture
+from brdfval.capture.run import results_from_journal, resume_capture, run_capture
 from brdfval.capture.sim import GonioSimulator, builtin_material
 from brdfval.cli import main
 from brdfval.data.formats.pattern import SamplingPattern
 from brdfval.data.grid import reciprocal_positions
+from brdfval.errors import BRDFFormatError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -104,3 +105,105 @@ def test_torn_last_record_is_dropped_and_cut(tmp_path):
     path.write_bytes(b'{"type":"start"}\nnot json\n{"type":"end"}\n')
     with pytest.raises(ValueError, match="line 2"):
         read_journal(path)
+
+
+def test_a_journal_of_another_run_is_refused_before_anything_moves(tmp_path):
+    """A run folder whose journal came from another run (copied or restored by hand) holds
+    samples its plan does not: resume refused them with the line, before homing; so does the
+    result (they entered the table as measured: 568 samples for a 466-sample plan)."""
+    rig = Rig.default()
+    ids = np.random.default_rng(3).choice(29161, 16, replace=False)
+    plans = [make_plan(rig, SamplingPattern(reciprocal_positions()[part], method="uniform"))
+             for part in (ids[:8], ids[8:])]
+    with GonioSimulator(builtin_material("sim_anisotropic"), rig, seed=1, drift_per_hour=0.0) as sim:
+        with sim.instrument() as inst:
+            run_capture(plans[0], inst, tmp_path / "a", durable=False, assemble=False)
+        other = tmp_path / "b"
+        other.mkdir()
+        write_plan(plans[1], other / "plan.json")
+        meta = json.loads((tmp_path / "a" / "run.json").read_text())
+        (other / "run.json").write_text(json.dumps({**meta, "plan_digest": plans[1].digest()}))
+        lines = (tmp_path / "a" / "journal.jsonl").read_text().splitlines(keepends=True)
+        (other / "journal.jsonl").write_text("".join(x for x in lines if '"type":"end"' not in x))
+        first = next(n for n, x in enumerate(lines, start=1) if '"type":"sample"' in x)
+        with sim.instrument() as inst:
+            commands = sim.commands
+            words = rf"line {first} is a sample at .* does not hold \(8 such sample records\): a journal of"
+            with pytest.raises(BRDFFormatError, match=words):
+                resume_capture(other, inst)
+            assert sim.commands == commands  # not homed, nothing measured
+    with pytest.raises(BRDFFormatError, match="a journal of another run"):
+        results_from_journal(other)
+    assert not (other / "summary.json").exists()
+
+
+
+def test_ctrl_c_stops_the_run_and_names_the_resume(tmp_path, capsys, monkeypatch):
+    """Ctrl-C during a capture (the KeyboardInterrupt Python raises wherever the main thread is,
+    here in the camera's capture of the third sample) ends `capture run` with status 130, the
+    journal's last record an ``error``, and a message naming the resume (it said only
+    'interrupted'); the resumed run measures every sample once."""
+    from brdfval.capture.sim.camera import SimulatedCamera
+
+    rig = Rig.default()
+    plan = make_plan(rig, SamplingPattern(reciprocal_positions()[::4000], method="uniform"))
+    plan_path = write_plan(plan, tmp_path / "plan.json")
+    run_dir = tmp_path / "run"
+    capture, calls = SimulatedCamera.capture, [0]
+    references = 2 * 16 * len(plan.brackets)  # dark and white, 16 frames per bracket
+
+    def interrupted(self):
+        calls[0] += 1
+        if calls[0] == references + 2 * len(plan.brackets) + 1:
+            raise KeyboardInterrupt
+        return capture(self)
+
+    with GonioSimulator(builtin_material("sim_anisotropic"), rig, seed=2, drift_per_hour=0.0) as sim:
+        monkeypatch.setattr(SimulatedCamera, "capture", interrupted)
+        argv = ["capture", "run", "--port", sim.url, "--plan", str(plan_path), "--out", str(run_dir),
+                "--quiet", "--no-table"]
+        assert main(argv) == 130
+        err = capsys.readouterr().err
+        assert f"continue with `brdfval capture resume {run_dir}`" in err
+        records = read_journal(run_dir / "journal.jsonl")
+        assert records[-1]["type"] == "error" and records[-1]["error"] == "KeyboardInterrupt"
+        assert sum(r["type"] == "sample" for r in records) == 2
+        monkeypatch.setattr(SimulatedCamera, "capture", capture)
+        assert main(["capture", "resume", str(run_dir), "--quiet"]) == 0
+    keys = [r["key"] for r in read_journal(run_dir / "journal.jsonl") if r["type"] == "sample"]
+    assert sorted(keys) == sorted(plan.sample_keys())
+
+
+@pytest.mark.slow
+def test_sigint_to_the_process_group_stops_the_run_at_once(tmp_path):
+    """A real SIGINT to the `brdfval capture run` process group (a terminal's Ctrl-C) stops it
+    with status 130 within seconds, the journal ending in an ``error`` record."""
+    rig = Rig.default()
+    plan = make_plan(rig, SamplingPattern(reciprocal_positions()[::4000], method="uniform"))
+    plan_path = write_plan(plan, tmp_path / "plan.json")
+    run_dir = tmp_path / "run"
+    with GonioSimulator(builtin_material("sim_anisotropic"), rig, seed=2, drift_per_hour=0.0) as sim:
+        argv = [sys.executable, "-m", "brdfval", "capture", "run", "--port", sim.port, "--camera-port",
+                sim.camera_port, "--plan", str(plan_path), "--out", str(run_dir), "--quiet", "--no-table"]
+        # the default SIGINT handler, even where the test runner was started with SIGINT ignored
+        proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        try:
+            journal = run_dir / "journal.jsonl"
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and proc.poll() is None:
+                if journal.exists() and journal.read_bytes().count(b'"type":"sample"') >= 2:
+                    break
+                time.sleep(0.01)
+            t_signal = time.monotonic()
+            os.killpg(proc.pid, signal.SIGINT)
+            _, err = proc.communicate(timeout=30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == 130, err.decode()
+    assert time.monotonic() - t_signal < 10, "Ctrl-C did not stop the run at once"
+    assert "brdfval capture resume" in err.decode()
+    records = read_journal(journal)
+    assert records[-1]["type"] == "error" and records[-1]["error"] == "KeyboardInterrupt"
