@@ -28,6 +28,8 @@ grid position keeps its label, the plan and journal record the nudge and the ang
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import os
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -140,6 +142,30 @@ class Axis:
             )
 
 
+def _finite(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _positive(value: Any) -> bool:
+    return _finite(value) and value > 0
+
+
+def _axis_problem(a: Axis) -> str | None:
+    """What makes an axis unusable (a value a move time, a limit or a step count cannot be
+    computed from), or None."""
+    for name in ("min_deg", "max_deg"):
+        if not _finite(getattr(a, name)):
+            return f"{name} = {getattr(a, name)!r} is not a finite number"
+    if not a.max_deg > a.min_deg:
+        return f"max_deg = {a.max_deg!r} is not above min_deg = {a.min_deg!r}"
+    for name in ("max_speed", "accel", "steps_per_degree"):
+        if not _positive(getattr(a, name)):
+            return f"{name} = {getattr(a, name)!r} is not a positive finite number"
+    if a.home_deg is not None and not _finite(a.home_deg):
+        return f"home_deg = {a.home_deg!r} is not a finite number"
+    return None
+
+
 DEFAULT_AXES: tuple[Axis, ...] = (
     Axis("platform", -180.0, 180.0, 20.0, 20.0, address=1, letter="X"),
     Axis("light_elevation", 0.0, 85.0, 6.0, 4.0, address=2, letter="Y"),
@@ -185,8 +211,17 @@ class Rig:
         if len(self.axes) != 4:
             raise BRDFValueError(f"rig {self.name!r} has {len(self.axes)} axes; the kinematics need 4")
         for a in self.axes:
-            if not (a.max_speed > 0 and a.accel > 0 and a.max_deg > a.min_deg):
-                raise BRDFValueError(f"rig {self.name!r}: axis {a.name!r} has a bad speed, accel or range")
+            problem = _axis_problem(a)
+            if problem:
+                raise BRDFValueError(f"rig {self.name!r}: axis {a.name!r}: {problem}")
+        for name in ("accuracy_deg", "light_distance_m", "camera_distance_m"):
+            if not _positive(getattr(self, name)):
+                raise BRDFValueError(f"rig {self.name!r}: {name} = {getattr(self, name)!r} is not a positive "
+                                     "finite number")
+        for name in ("min_separation_deg", "settle_s", "readout_s"):
+            value = getattr(self, name)
+            if not (_finite(value) and value >= 0):
+                raise BRDFValueError(f"rig {self.name!r}: {name} = {value!r} is not a finite number >= 0")
 
     # --- construction ----------------------------------------------------------------------
     @classmethod

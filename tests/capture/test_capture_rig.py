@@ -116,3 +116,25 @@ def test_bonn_directions_are_81_by_81():
     assert d.shape == (6561, 4)
     assert len(np.unique(d, axis=0)) == 6561
     assert sorted(np.unique(d[:, 0]).tolist()) == [0, 15, 30, 45, 60, 75]
+
+
+@pytest.mark.parametrize(
+    "line, words",
+    [
+        ("steps_per_degree = 0", r"axis 'platform': steps_per_degree = 0 is not a positive finite number"),
+        ("max_deg = 1e400", r"axis 'platform': max_deg = inf is not a finite number"),
+        ("min_deg = 200.0", r"axis 'platform': max_deg = 180.0 is not above min_deg = 200.0"),
+        ("accel = nan", r"axis 'platform': accel = nan is not a positive"),
+        ("home_deg = -inf", r"axis 'platform': home_deg = -inf is not a finite number"),
+    ],
+)
+def test_a_rig_file_value_that_cannot_drive_an_axis_is_named(tmp_path, line, words):
+    """Each value a move time, a limit or a step count is computed from is checked by name (a zero
+    steps_per_degree was an internal error, an infinite range was accepted)."""
+    path = tmp_path / "rig.toml"
+    path.write_text(f'name = "bench"\n[[axes]]\nname = "platform"\n{line}\n')
+    with pytest.raises(BRDFFormatError, match=rf"rig.toml: does not describe a rig .*{words}"):
+        Rig.from_file(path)
+    path.write_text('name = "bench"\nsettle_s = -1.0\n')
+    with pytest.raises(BRDFFormatError, match=r"settle_s = -1.0 is not a finite number >= 0"):
+        Rig.from_file(path)
