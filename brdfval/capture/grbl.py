@@ -117,6 +117,22 @@ GRBL_ALARMS = {
 }
 
 _BANNER = re.compile(r"^Grbl(?:HAL)?\s+(\S+)\s*\[.*\]$", re.IGNORECASE)
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)"
+#: The documented status fields' values (interface.md, "Real-time Status Reports": ``Bf:15,128``,
+#: ``Ln:99999``, ``F:500``, ``FS:500,8000``, ``Pn:XYZPDHRS``, ``Ov:100,100,100``, ``A:SFM``); the
+#: report carries no checksum, so a value of another form is a report corrupted on the line.
+#: Fields of other names (a fork's own) are kept unchecked.
+_FIELD_FORMS = {
+    "F": re.compile(_NUMBER),
+    "FS": re.compile(rf"{_NUMBER},{_NUMBER}"),
+    "Bf": re.compile(r"\d+,\d+"),
+    "Ln": re.compile(r"\d+"),
+    "Ov": re.compile(r"\d+,\d+,\d+"),
+    "Pn": re.compile(r"[A-Z]+"),
+    "A": re.compile(r"[A-Z]+"),
+    "WCO": re.compile(rf"{_NUMBER}(?:,{_NUMBER})*"),
+}
+_POSITION = re.compile(rf"{_NUMBER}(?:,{_NUMBER})*")
 _STATES = ("Idle", "Run", "Hold", "Jog", "Alarm", "Door", "Check", "Home", "Sleep")
 _STATE = re.compile(r"^(" + "|".join(_STATES) + r")(?::(\d))?$")
 _FIELD = re.compile(r"^([A-Za-z]+):(.*)$")
@@ -163,7 +179,7 @@ class GrblStatus:
         if not m or len(parts) < 2:
             return None
         pos = _FIELD.match(parts[1])
-        if not pos or pos.group(1) not in ("MPos", "WPos"):
+        if not pos or pos.group(1) not in ("MPos", "WPos") or not _POSITION.fullmatch(pos.group(2)):
             return None
         values = _floats(pos.group(2))
         if values is None:
@@ -171,10 +187,13 @@ class GrblStatus:
         fields = {}
         for part in parts[2:]:
             f = _FIELD.match(part)
-            if not f:
+            if not f or f.group(1) in fields:
+                return None
+            form = _FIELD_FORMS.get(f.group(1))
+            if form is not None and not form.fullmatch(f.group(2)):
                 return None
             fields[f.group(1)] = f.group(2)
-        if "WCO" in fields and (_floats(fields["WCO"]) or ()) == ():
+        if "WCO" in fields and len(_floats(fields["WCO"]) or ()) != len(values):
             return None
         sub = int(m.group(2)) if m.group(2) is not None else None
         return cls(m.group(1), sub, pos.group(1), values, fields)
@@ -207,6 +226,9 @@ class GrblConnection(SerialLine):
         self.messages: list[str] = []
         self.alarm: int | None = None
         self.resets = 0
+        #: values per position, from the first status report (`GrblMotion`); a report with
+        #: another count was corrupted on the line (a digit turned into a comma) and is asked again
+        self.axes: int | None = None
         line = self._await_banner(time.monotonic() + reset_wait_s) if reset_wait_s > 0 else None
         if line is None:
             self.soft_reset()
@@ -357,6 +379,10 @@ class GrblConnection(SerialLine):
                     self.alarm = code
                     raise ControllerAlarm(f"GRBL alarm: ALARM:{code} ({GRBL_ALARMS.get(code, '?')})")
                 parsed = GrblStatus.parse(reply)
+                if parsed is not None and self.axes not in (None, len(parsed.position)):
+                    problem = (f"garbled status report {reply!r} ({len(parsed.position)} values for "
+                               f"{self.axes} axes)")
+                    continue
                 if parsed is not None:
                     return parsed
                 if _is_push(reply) and not reply.startswith("<"):
@@ -429,6 +455,7 @@ class GrblMotion(MotionController):
         self.settings = conn.read_settings()
         first = conn.status()
         self.n_axes = len(first.position)
+        conn.axes = self.n_axes
         letters = AXIS_LETTERS[: self.n_axes]
         missing = [c for c in self._letters if c not in letters]
         if self.n_axes < len(rig.axes) or missing:

@@ -153,8 +153,9 @@ class MotionController(ABC):
         """Move to absolute axis positions and return the checked readback.
 
         Axes already at their target are not commanded. A readback off by more than the rig's
-        accuracy (lost steps) is recovered once by re-homing and moving again; a second miss
-        raises `ReadbackError`.
+        accuracy is read again (a reply corrupted on the line), and a miss both readings show
+        (lost steps) is recovered once by re-homing and moving again; a second miss raises
+        `ReadbackError`.
         """
         if not self.homed:
             raise InstrumentError("absolute move requested before homing; call home() first")
@@ -171,6 +172,12 @@ class MotionController(ABC):
             else:
                 readback = self._read_positions()
             err = np.abs(readback - self.rig.quantise(target))
+            if np.any(err > self.rig.accuracy_deg):
+                # read once more before it counts as a miss: a reply corrupted on the line reads as
+                # a wrong position where replies carry no checksum (GRBL's status reports), and a
+                # re-home for it costs minutes; steps really lost read the same again
+                readback = self._read_positions()
+                err = np.abs(readback - self.rig.quantise(target))
             if np.all(err <= self.rig.accuracy_deg):
                 self._last = readback
                 return readback

@@ -362,3 +362,32 @@ def test_a_port_without_grbl_is_named_with_what_answered(on_open, words):
     exchanges = [(b"\x18", b"")] * 3
     with expected_protocol(exchanges, on_open=on_open) as port, pytest.raises(ReplyTimeout, match=words):
         GrblConnection(port, timeout=0.05, retries=2, reset_wait_s=0.05)
+
+
+def test_a_status_report_corrupted_on_the_line_is_asked_again_not_taken_for_lost_steps():
+    """GRBL's status reports carry no checksum (interface.md, "Real-time Status Reports"). A
+    report whose position has a value too many (a digit turned into a comma, which read Z as -7
+    for -75 and re-homed the rig for 'lost steps'), or whose ``FS:`` is not two numbers, is asked
+    again; a well-formed report off the target is read once more before it counts as a miss, so
+    one corrupted digit costs one '?' instead of a re-home."""
+    target = RIG.quantise([10.0, 0.0, -180.0, 0.0])
+    moved = [WCO[0] + target[0], HOMED[1], HOMED[2], HOMED[3]]
+    torn = status("Idle", moved, "FS:0,0").replace(b"-360.000", b"-36,.000")
+    assert torn.count(b",") == status("Idle", moved, "FS:0,0").count(b",") + 1
+    exchanges = (
+        connect_script()
+        + home_script()
+        + [
+            (b"G90 G0 X10.0001\n", b"ok\r\n"),
+            (b"?", torn),  # five values for four axes
+            (b"?", status("Idle", moved, "FS:&,0")),  # a field not of its documented form
+            (b"?", status("Idle", [moved[0] + 70.0, *moved[1:]], "FS:0,0")),  # one digit off: 2 -> 9
+            (b"?", status("Idle", moved, "FS:0,0")),  # read again: at the target
+        ]
+    )
+    with expected_protocol(exchanges, on_open=BANNER) as port:
+        m = grbl(port)
+        m.home()
+        got = m.move_to(target)
+    assert np.allclose(got, target, atol=0.001) and not m.recoveries
+    assert m.conn.retry_count == 2

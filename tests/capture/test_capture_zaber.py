@@ -220,6 +220,8 @@ def test_encoder_axes_are_read_back_from_encoder_pos_and_lost_steps_recovered():
     s.x("1 1", "move abs 810667", "OK BUSY -- 0")
     s.x("1 0", "get pos", "OK IDLE -- 810667 0 0 0")
     s.x("1 0", "get encoder.pos", "OK IDLE -- 809467 0 0 0")  # 1200 microsteps short: slipped
+    s.x("1 0", "get pos", "OK IDLE -- 810667 0 0 0")  # read again: the miss is not a corrupted reply
+    s.x("1 0", "get encoder.pos", "OK IDLE -- 809467 0 0 0")
     s.x("1 0", "warnings clear", "OK IDLE -- 00")  # recovery: re-home ...
     s.x("1 0", "home", "OK BUSY WR 0")
     s.x("1 0", "get pos", "OK IDLE -- 0 0 0 0")
