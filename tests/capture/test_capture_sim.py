@@ -146,3 +146,25 @@ def test_grbl_stock_three_axes_feed_hold_reset_in_motion_and_laser_mode(material
         assert sim.emulator.light_level() == 0.0
         g.ask(b"G1 F100\n")
         assert sim.emulator.light_level() == 1.0
+
+
+def test_the_camera_pty_client_reads_a_frame_in_chunks():
+    """`RemoteSimCamera` (the camera of `capture run --camera-port`) reads a frame's reply of about
+    1,100 bytes in a few chunks; with pyserial's readline it made one read call per byte, which
+    made a run over the ptys 40 times slower than in-process (the README's 81 x 81 run took 14
+    minutes)."""
+    from brdfval.capture.sim import RemoteSimCamera
+
+    with GonioSimulator(builtin_material("sim_anisotropic"), Rig.default()) as sim:
+        camera = RemoteSimCamera(sim.camera_port)
+        reads = []
+        read = camera.port.read
+        camera.port.read = lambda size=1: reads.append(size) or read(size)
+        try:
+            camera.set_exposure(0.004)
+            reads.clear()
+            frame = camera.capture()
+        finally:
+            camera.close()
+    assert frame.shape[0] == 2 and frame.size >= 192
+    assert len(reads) < 40, f"{len(reads)} read calls for one frame"

@@ -21,7 +21,7 @@ import serial
 from numpy.typing import NDArray
 
 from brdfval.capture.camera import ROI
-from brdfval.capture.instrument import InstrumentDisconnected, ReplyTimeout, open_port
+from brdfval.capture.instrument import InstrumentDisconnected, LineReader, ReplyTimeout, open_port
 from brdfval.capture.sim.physics import DEFAULT_ROIS
 
 __all__ = ["CameraServer", "SimulatedCamera", "RemoteSimCamera", "encode_image", "decode_image"]
@@ -109,6 +109,7 @@ class RemoteSimCamera:
         self.full_scale = full_scale
         self.rois = dict(rois or DEFAULT_ROIS)
         self.port.reset_input_buffer()
+        self._reader = LineReader(self.port)
         self.timebase = _SimTime(self._time, self._wait_until)
 
     def _time(self) -> float:
@@ -123,12 +124,11 @@ class RemoteSimCamera:
             raise ReplyTimeout(f"camera: unexpected reply {reply[:40]!r} to WAIT")
 
     def _ask(self, text: str) -> str:
+        # whole chunks (LineReader): pyserial's readline reads a frame's ~1,100 bytes one read
+        # call each, which made a run over the camera pty 40 times slower than in-process
         try:
             self.port.write((text + "\n").encode("ascii"))
-            deadline = time.monotonic() + self.timeout
-            buf = b""
-            while not buf.endswith(b"\n") and time.monotonic() < deadline:
-                buf += self.port.readline()
+            buf = self._reader.readline(time.monotonic() + self.timeout)
         except (serial.SerialException, OSError) as exc:
             raise InstrumentDisconnected(f"camera port {self.port.port!r} went away: {exc}") from exc
         if not buf.endswith(b"\n"):
