@@ -304,6 +304,7 @@ def _run(args: argparse.Namespace) -> int:
 def _resume(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from brdfval.capture.instrument import InstrumentDisconnected
     from brdfval.capture.planner import read_plan
     from brdfval.capture.run import resume_capture
 
@@ -314,13 +315,25 @@ def _resume(args: argparse.Namespace) -> int:
         from brdfval.errors import BRDFFormatError
 
         raise BRDFFormatError(run_dir / "run.json", f"cannot be read ({exc})") from exc
+    recorded = []
     for key in ("port", "dialect", "camera_port", "light_port"):
         if getattr(args, key) is None:
             setattr(args, key, meta.get(key))
+            if key.endswith("port") and meta.get(key):
+                recorded.append(f"--{key.replace('_', '-')} {meta[key]}")
     plan = read_plan(run_dir / "plan.json")
     _check_camera(args)
     with _run_folder(args.run_dir, "brdfval capture resume"):  # before the port is opened
-        inst = _connect(args, plan.rig)
+        try:
+            inst = _connect(args, plan.rig)
+        except InstrumentDisconnected as exc:
+            if not recorded or "cannot open" not in str(exc):
+                raise
+            # a port that went away (a restarted simulator, a USB adapter re-plugged) has a new name
+            raise InstrumentDisconnected(
+                f"{exc}; the run's {' and '.join(recorded)} come from {run_dir / 'run.json'}: give the "
+                "ports the instrument answers on now"
+            ) from exc
         try:
             result = resume_capture(run_dir, inst, progress=not args.quiet,
                                     source=_live_source(meta.get("live")))

@@ -221,3 +221,25 @@ def test_a_refused_or_failed_start_leaves_the_folders_as_they_were(tmp_path, cap
                      "--out", str(tmp_path / "run2")]) == 1
         assert "cannot open serial port" in capsys.readouterr().err
     assert not (tmp_path / "new").exists() and not (tmp_path / "run2").exists()
+
+
+def test_resume_on_ports_that_went_away_says_they_came_from_run_json(tmp_path, capsys):
+    """A resume takes its ports from run.json; when they are gone (a restarted simulator, a
+    re-plugged USB adapter: a new device name) the error says where they came from and to give
+    the current ones (it named only the port)."""
+    from brdfval.capture.planner import make_plan, write_plan
+
+    plan = make_plan(Rig.default(), SamplingPattern(reciprocal_positions()[[5, 500]], method="uniform"))
+    run = tmp_path / "run"
+    run.mkdir()
+    write_plan(plan, run / "plan.json")
+    meta = {"plan_digest": plan.digest(), "source": "plan", "port": "/dev/nonexistent-tty",
+            "camera_port": "/dev/nonexistent-camera", "dialect": "zaber", "light_port": None}
+    (run / "run.json").write_text(json.dumps(meta))
+    (run / "journal.jsonl").write_text('{"type":"segment","segment":0,"t_model":0.0}\n')
+    assert main(["capture", "resume", str(run), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "cannot open" in err
+    assert "--port /dev/nonexistent-tty and --camera-port /dev/nonexistent-camera" in err
+    assert f"come from {run / 'run.json'}: give the ports" in err
+    assert (run / "journal.jsonl").read_text() == '{"type":"segment","segment":0,"t_model":0.0}\n'
