@@ -128,6 +128,23 @@ def _plan(args: argparse.Namespace) -> int:
             from brdfval.errors import BRDFFormatError
 
             raise BRDFFormatError(args.pattern, "has no samples: nothing to plan")
+        params = pattern.parameters or {}
+        if params.get("aligned") and "rotation_steps" not in params:
+            import warnings
+
+            # global's pattern is the database's, in the frame its materials were turned into
+            # (brdfval.sampling.global_pattern): offline, the query's 48 alignment-slice values turn
+            # it onto the query first (pattern_for_query); measured as it is, it fits a specimen
+            # only when that lies as the alignment template does
+            warnings.warn(
+                f"{args.pattern}: this {pattern.method} pattern is in the database's aligned frame, not "
+                "turned onto a specimen (Section 5); its samples are measured where they lie, which "
+                "matches the method only for a specimen whose anisotropy axis lies as the alignment "
+                "template's (brdfval.sampling.global_pattern.pattern_for_query turns it from the 48 "
+                "alignment-slice values)",
+                UserWarning,
+                stacklevel=1,
+            )
         plan = make_plan(rig, pattern, optimise=not args.no_optimise)
     else:
         plan = make_plan(rig, kind="bonn" if args.bonn else "full", optimise=not args.no_optimise)

@@ -243,3 +243,17 @@ def test_resume_on_ports_that_went_away_says_they_came_from_run_json(tmp_path, c
     assert "--port /dev/nonexistent-tty and --camera-port /dev/nonexistent-camera" in err
     assert f"come from {run / 'run.json'}: give the ports" in err
     assert (run / "journal.jsonl").read_text() == '{"type":"segment","segment":0,"t_model":0.0}\n'
+
+
+def test_planning_a_global_pattern_in_the_aligned_frame_warns(tmp_path, capsys):
+    """`brdfval sample --method global` writes the database's pattern in its aligned frame; the
+    method turns it onto each query from the alignment slice first (global_pattern._select,
+    pattern_for_query). Planned as it is, a capture measures it unturned: said, not silent."""
+    positions = reciprocal_positions()[[5, 500, 5000]]
+    aligned = SamplingPattern(positions, method="global", parameters={"aligned": True})
+    write_pattern(aligned, tmp_path / "g.json")
+    write_pattern(SamplingPattern(positions, method="uniform"), tmp_path / "u.json")
+    for name, warned in (("g.json", True), ("u.json", False)):
+        argv = ["capture", "plan", "--pattern", str(tmp_path / name), "--out", str(tmp_path / f"plan_{name}")]
+        assert main(argv) == 0
+        assert ("aligned frame, not turned onto a specimen" in capsys.readouterr().err) is warned
