@@ -3,9 +3,10 @@
 Every record is written, flushed and fsynced before the instrument is told to do anything else,
 so a run killed at any moment (even SIGKILL or a power cut) loses at most the capture in
 progress. A torn last line (the process died while writing it) is dropped, and cut off the
-file, when the journal is opened again. Record types: ``start``, ``segment`` (each start or
-resume), ``dark`` and ``white`` (references), ``sample``, ``recovery``, ``error``, ``end``, and
-``sweeps`` (how a plan's slices are measured in a segment, `brdfval.capture.run`). A sample
+file, when the journal is opened again. Record types: ``segment`` (each start or resume, the
+first record), ``dark`` and ``white`` (references, ``stage`` "start" or "end" of a segment),
+``sample``, ``recovery``, ``check``, ``error``, ``end``, and ``sweeps`` (how a plan's slices are
+measured in a segment, `brdfval.capture.run`). A sample
 captured during a sweep has ``sweep`` (slice, node, smear) and one outside the plan ``extra``.
 
 A run folder has one writer (its lock, `brdfval.data.formats._lock`); a journal written by two
