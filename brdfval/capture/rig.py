@@ -258,6 +258,16 @@ class Rig:
         if axes_doc is not None:
             # an entry naming a default axis updates it; any other entry replaces the axis in its slot
             names = [a.name for a in DEFAULT_AXES]
+            named = [e.get("name") in names for e in axes_doc]
+            if any(named) and not all(named):
+                # by name and by position at once: a misspelt name would put its values on the axis
+                # in its slot (a platform's steps per degree on the light elevation)
+                i = named.index(False)
+                raise BRDFValueError(
+                    f"axis entry {i} ({axes_doc[i].get('name')!r}) is not one of the rig's axes "
+                    f"({', '.join(names)}) while other entries name them: a misspelt name? A rig with "
+                    "axes of its own names gives them by position (platform, light elevation, light "
+                    "azimuth, camera elevation) with no default name among them")
             for i, entry in enumerate(axes_doc):
                 slot = names.index(entry["name"]) if entry.get("name") in names else i
                 if slot >= len(axes):

@@ -138,3 +138,19 @@ def test_a_rig_file_value_that_cannot_drive_an_axis_is_named(tmp_path, line, wor
     path.write_text('name = "bench"\nsettle_s = -1.0\n')
     with pytest.raises(BRDFFormatError, match=r"settle_s = -1.0 is not a finite number >= 0"):
         Rig.from_file(path)
+
+
+def test_a_misspelt_axis_name_among_named_entries_is_refused(tmp_path):
+    """Entries naming default axes update them; an entry of another name takes the axis in its
+    position. Mixed, a misspelt name put its values on another axis (here the platform's steps
+    per degree on the light elevation, entry 1); now refused by entry. A rig of its own names
+    (none a default one) still gives its axes by position."""
+    path = tmp_path / "rig.toml"
+    path.write_text('[[axes]]\nname = "camera_elevation"\nmax_speed = 2.0\n'
+                    '[[axes]]\nname = "platfrom"\nsteps_per_degree = 1000.0\n')
+    with pytest.raises(BRDFFormatError, match=r"axis entry 1 \('platfrom'\) is not one of the rig's axes"):
+        Rig.from_file(path)
+    path.write_text('[[axes]]\nname = "turntable"\nmax_speed = 30.0\n')
+    rig = Rig.from_file(path)
+    assert rig.axes[0].name == "turntable" and rig.axes[0].max_speed == 30.0
+    assert rig.axes[1:] == Rig.default().axes[1:]
