@@ -259,19 +259,25 @@ class Rig:
             # an entry naming a default axis updates it; any other entry replaces the axis in its slot
             names = [a.name for a in DEFAULT_AXES]
             named = [e.get("name") in names for e in axes_doc]
-            if any(named) and not all(named):
-                # by name and by position at once: a misspelt name would put its values on the axis
-                # in its slot (a platform's steps per degree on the light elevation)
+            slots = [names.index(e["name"]) if n else i
+                     for i, (e, n) in enumerate(zip(axes_doc, named, strict=True))]
+            displaced = any(n and slot != i for i, (n, slot) in enumerate(zip(named, slots, strict=True)))
+            if not all(named) and displaced:
+                # entries addressed by name out of their positions, and one by position: a misspelt
+                # name would put its values on another axis (a platform's steps per degree on the
+                # light elevation); entries in position order (as `to_dict` writes them) are unambiguous
                 i = named.index(False)
                 raise BRDFValueError(
                     f"axis entry {i} ({axes_doc[i].get('name')!r}) is not one of the rig's axes "
-                    f"({', '.join(names)}) while other entries name them: a misspelt name? A rig with "
-                    "axes of its own names gives them by position (platform, light elevation, light "
-                    "azimuth, camera elevation) with no default name among them")
-            for i, entry in enumerate(axes_doc):
-                slot = names.index(entry["name"]) if entry.get("name") in names else i
+                    f"({', '.join(names)}) while other entries name them out of their positions: a "
+                    "misspelt name? A rig with axes of its own names gives its entries in position order "
+                    "(platform, light elevation, light azimuth, camera elevation)")
+            for i, (entry, slot) in enumerate(zip(axes_doc, slots, strict=True)):
                 if slot >= len(axes):
                     raise BRDFValueError(f"axis entry {i} ({entry.get('name')!r}) beyond the rig's 4 axes")
+                if slots.index(slot) != i:
+                    raise BRDFValueError(f"axis entries {slots.index(slot)} and {i} are both for axis {slot} "
+                                         f"({axes[slot].name!r})")
                 axes[slot] = replace(axes[slot], **entry)
         axes = tuple(axes)
         known = {f for f in cls.__dataclass_fields__ if f != "axes"}

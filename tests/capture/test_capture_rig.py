@@ -154,3 +154,7 @@ def test_a_misspelt_axis_name_among_named_entries_is_refused(tmp_path):
     rig = Rig.from_file(path)
     assert rig.axes[0].name == "turntable" and rig.axes[0].max_speed == 30.0
     assert rig.axes[1:] == Rig.default().axes[1:]
+    assert Rig.from_dict(rig.to_dict()) == rig  # all four in position order, as plans store them
+    path.write_text('[[axes]]\nname = "platform"\nmax_speed = 30.0\n[[axes]]\nname = "platform"\n')
+    with pytest.raises(BRDFFormatError, match=r"axis entries 0 and 1 are both for axis 0 \('platform'\)"):
+        Rig.from_file(path)
