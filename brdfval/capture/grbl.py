@@ -119,15 +119,16 @@ GRBL_ALARMS = {
 _BANNER = re.compile(r"^Grbl(?:HAL)?\s+(\S+)\s*\[.*\]$", re.IGNORECASE)
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)"
 #: The documented status fields' values (interface.md, "Real-time Status Reports": ``Bf:15,128``,
-#: ``Ln:99999``, ``F:500``, ``FS:500,8000``, ``Pn:XYZPDHRS``, ``Ov:100,100,100``, ``A:SFM``); the
-#: report carries no checksum, so a value of another form is a report corrupted on the line.
-#: Fields of other names (a fork's own) are kept unchecked.
+#: ``Ln:99999``, ``F:500``, ``FS:500,8000``, ``Pn:XYZPDHRS``, ``Ov:100,100,100``, ``A:SFM``; the
+#: document's earlier revisions show ``Ov:100,100``); the report carries no checksum, so a value of
+#: another form is a report corrupted on the line. The counts allow a value more (a fork's), and
+#: fields of other names (a fork's own) are kept unchecked.
 _FIELD_FORMS = {
     "F": re.compile(_NUMBER),
-    "FS": re.compile(rf"{_NUMBER},{_NUMBER}"),
+    "FS": re.compile(rf"{_NUMBER}(?:,{_NUMBER}){{1,2}}"),
     "Bf": re.compile(r"\d+,\d+"),
     "Ln": re.compile(r"\d+"),
-    "Ov": re.compile(r"\d+,\d+,\d+"),
+    "Ov": re.compile(r"\d+(?:,\d+){1,3}"),
     "Pn": re.compile(r"[A-Z]+"),
     "A": re.compile(r"[A-Z]+"),
     "WCO": re.compile(rf"{_NUMBER}(?:,{_NUMBER})*"),

@@ -117,6 +117,30 @@ def test_status_reports_follow_the_documented_format():
     assert GrblStatus.parse("<Idle|FS:0,0|MPos:1,2,3>") is None  # the position is always the second field
 
 
+
+def test_status_fields_of_their_documented_form_pass_and_corrupted_ones_do_not():
+    """interface.md, "Real-time Status Reports": ``F:500``, ``FS:500,8000``, ``Bf:15,128``,
+    ``Ln:99999``, ``Pn:XYZADHRS`` letters, ``Ov:`` percentages (two in the document's earlier
+    revisions, three in 1.1h), ``A:SFM``, fields in any order; a fork's own fields pass unchecked.
+    A report with a field of another form, a WCO of another length or a field twice was corrupted
+    on the line."""
+    good = [
+        "<Idle|MPos:0.000,0.000,0.000|FS:0,0|Ov:100,100>",
+        "<Idle|MPos:0.000,0.000,0.000|F:500|Ov:100,100,100|A:SFM|Bf:15,128|Ln:99999|Pn:XZ>",
+        "<Run|WPos:1.000,2.000,3.000,4.000|FS:500,8000|SD:1.2|WCO:1.000,2.000,3.000,4.000>",
+    ]
+    bad = [
+        "<Idle|MPos:0.000,0.000,0.000|FS:&,0>",
+        "<Idle|MPos:0.000,0.000,0.000|Ov:1#0,100,100>",
+        "<Idle|MPos:0.000,0.000,0.000|Pn:X3>",
+        "<Idle|MPos:1.000,2.000,3.000|WCO:1.000,2.000,3.000,4.000>",
+        "<Idle|MPos:1.000,2.000,3.000|FS:0,0|FS:0,0>",
+        "<Idle|MPos:1.000,,3.000>",
+    ]
+    assert all(GrblStatus.parse(x) is not None for x in good)
+    assert all(GrblStatus.parse(x) is None for x in bad)
+
+
 def _corrupt(printout: bytes, old: bytes, new: bytes) -> bytes:
     assert printout.count(old) == 1
     return printout.replace(old, new)
