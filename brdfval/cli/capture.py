@@ -54,10 +54,18 @@ def _material(spec: str | None):
 
     from brdfval.capture.sim import builtin_material
     from brdfval.data.formats import read_brdf
+    from brdfval.errors import BRDFPathError, BRDFValError
 
     if spec and Path(spec).exists():
         return read_brdf(spec, clamp_negatives=True)
-    return builtin_material(spec) if spec else builtin_material()
+    if not spec:
+        return builtin_material()
+    try:
+        return builtin_material(spec)
+    except BRDFValError as exc:
+        if Path(spec).suffix or "/" in spec:  # meant as a file: say that it is not there
+            raise BRDFPathError(spec, f"no such file (and {exc})") from exc
+        raise
 
 
 def _gonio_sim(args: argparse.Namespace) -> int:

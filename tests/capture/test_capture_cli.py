@@ -257,3 +257,13 @@ def test_planning_a_global_pattern_in_the_aligned_frame_warns(tmp_path, capsys):
         argv = ["capture", "plan", "--pattern", str(tmp_path / name), "--out", str(tmp_path / f"plan_{name}")]
         assert main(argv) == 0
         assert ("aligned frame, not turned onto a specimen" in capsys.readouterr().err) is warned
+
+
+def test_gonio_sim_material_that_is_neither_a_file_nor_a_builtin_name(tmp_path, capsys):
+    """`--material` takes a table file or a built-in name; a missing file was reported as an
+    unknown built-in name only."""
+    missing = tmp_path / "m003_carpet01.bin"
+    assert main(["gonio-sim", "--material", str(missing), "--no-stdin"]) == 1
+    assert f"{missing}: no such file (and no material named" in capsys.readouterr().err
+    assert main(["gonio-sim", "--material", "m999_nothing", "--no-stdin"]) == 1
+    assert "no material named 'm999_nothing' in the built-in database" in capsys.readouterr().err
