@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from brdfval.errors import BRDFFormatError
+from brdfval.errors import BRDFFormatError, BRDFPathError
 
-__all__ = ["Journal", "read_journal", "unique_samples", "JOURNAL_NAME"]
+__all__ = ["Journal", "JournalWriteError", "read_journal", "unique_samples", "JOURNAL_NAME"]
 
 JOURNAL_NAME = "journal.jsonl"
 
@@ -114,6 +114,10 @@ def unique_samples(records: list[dict[str, Any]]) -> tuple[list[dict[str, Any]],
     return unique, duplicates
 
 
+class JournalWriteError(BRDFPathError):
+    """The disk refused a journal record (full, read-only); the journal up to it is intact."""
+
+
 class Journal:
     """Append-only JSON-lines journal, each record on disk (fdatasync) before `append` returns.
 
@@ -126,14 +130,36 @@ class Journal:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.records = read_journal(self.path, repair=True) if self.path.exists() else []
         self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open for the run
+        self._refused = ""
 
     def append(self, record: dict[str, Any]) -> None:
-        """Write one record durably (write, flush, fsync) and keep it in `records`."""
-        self._fh.write(json.dumps(record, separators=(",", ":")) + "\n")
-        self._fh.flush()
-        if self.durable:
-            os.fdatasync(self._fh.fileno())
+        """Write one record durably (write, flush, fsync) and keep it in `records`.
+
+        Raises `JournalWriteError` naming the journal when the disk refuses it (full, gone
+        read-only): the records before it are on disk, a part of this one at most is a torn
+        last line, which the next open cuts off. Nothing more is written after that: a record
+        appended to the torn part would share its line and make it unreadable.
+        """
+        if self._refused:
+            raise JournalWriteError(self.path, f"not written (the disk refused an earlier record: "
+                                               f"{self._refused}); every record before that one is on disk")
+        try:
+            self._fh.write(json.dumps(record, separators=(",", ":")) + "\n")
+            self._fh.flush()
+            if self.durable:
+                os.fdatasync(self._fh.fileno())
+        except OSError as exc:
+            self._refused = str(exc.strerror or exc)
+            raise JournalWriteError(
+                self.path, f"cannot be written ({exc.strerror or exc}); every record before this "
+                f"{record.get('type', '?')} record is on disk") from exc
         self.records.append(record)
+
+    def close(self) -> None:
+        try:
+            self._fh.close()
+        except OSError:  # the buffered rest of a record the disk refused (JournalWriteError)
+            pass
 
     def of_type(self, kind: str) -> list[dict[str, Any]]:
         return [r for r in self.records if r["type"] == kind]
@@ -141,9 +167,6 @@ class Journal:
     def samples(self) -> list[dict[str, Any]]:
         """The sample records, each key once (`unique_samples`)."""
         return unique_samples(self.records)[0]
-
-    def close(self) -> None:
-        self._fh.close()
 
     def __enter__(self) -> Journal:
         return self

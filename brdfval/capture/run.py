@@ -48,6 +48,7 @@ lock) counts once (`brdfval.capture.journal.unique_samples`).
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import shutil
@@ -65,7 +66,7 @@ from brdfval.capture.assemble import table_from_bonn, table_from_grid_samples
 from brdfval.capture.calibration import UNITS, Calibration
 from brdfval.capture.camera import Camera, roi_stats
 from brdfval.capture.instrument import InstrumentError
-from brdfval.capture.journal import JOURNAL_NAME, Journal, unique_samples
+from brdfval.capture.journal import JOURNAL_NAME, Journal, JournalWriteError, unique_samples
 from brdfval.capture.light import GrblLaserLight, Light, ZaberLamp
 from brdfval.capture.motion import MotionController
 from brdfval.capture.planner import (
@@ -801,15 +802,20 @@ def _execute(
             runner.run(source or FixedPattern(plan))
         except (InstrumentError, BRDFValError, KeyboardInterrupt) as exc:
             message = str(exc) or type(exc).__name__
-            journal.append(
-                {
-                    "type": "error",
-                    "error": type(exc).__name__,
-                    "message": message,
-                    "t_model": runner.t_model,
-                    "t_wall": time.time(),
-                }
-            )
+            with contextlib.suppress(JournalWriteError):  # a disk that refused a record refuses this
+                journal.append(
+                    {
+                        "type": "error",
+                        "error": type(exc).__name__,
+                        "message": message,
+                        "t_model": runner.t_model,
+                        "t_wall": time.time(),
+                    }
+                )
+            if isinstance(exc, JournalWriteError):
+                raise JournalWriteError(exc.path, f"{exc.problem}: make room (or make it writable) "
+                                                  f"and continue with `brdfval capture resume {run_dir}`"
+                                        ) from exc
             if isinstance(exc, InstrumentError):
                 raise type(exc)(
                     f"{message}; the journal in {run_dir} is intact: continue with "

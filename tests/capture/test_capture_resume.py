@@ -3,6 +3,7 @@ uninterrupted run: nothing lost, nothing repeated, the same table."""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -207,3 +208,53 @@ def test_sigint_to_the_process_group_stops_the_run_at_once(tmp_path):
     assert "brdfval capture resume" in err.decode()
     records = read_journal(journal)
     assert records[-1]["type"] == "error" and records[-1]["error"] == "KeyboardInterrupt"
+
+
+class _FullDisk:
+    """A journal's file on a disk that fills up at the fourth sample record: part of it written."""
+
+    def __init__(self, fh):
+        self.fh, self.samples = fh, 0
+
+    def write(self, text):
+        if '"type":"sample"' in text:
+            self.samples += 1
+            if self.samples == 4:
+                self.fh.write(text[:20])
+                raise OSError(errno.ENOSPC, "No space left on device")
+        return self.fh.write(text)
+
+    def __getattr__(self, name):
+        return getattr(self.fh, name)
+
+
+def test_a_disk_that_refuses_the_journal_stops_the_run_naming_it_and_loses_nothing(tmp_path, monkeypatch):
+    """A journal write the disk refuses (full, gone read-only) stops the run with an error naming
+    the journal and the resume (it was a bare '[Errno 28] No space left on device'); the records
+    before it stay, and the resumed run measures every sample once."""
+    from brdfval.capture.journal import Journal, JournalWriteError
+
+    rig = Rig.default()
+    plan = make_plan(rig, SamplingPattern(reciprocal_positions()[::4000], method="uniform"))
+    run_dir = tmp_path / "run"
+    opened = Journal.__init__
+
+    def on_a_full_disk(self, *args, **kwargs):
+        opened(self, *args, **kwargs)
+        self._fh = _FullDisk(self._fh)
+
+    with GonioSimulator(builtin_material("sim_anisotropic"), rig, seed=2, drift_per_hour=0.0) as sim:
+        monkeypatch.setattr(Journal, "__init__", on_a_full_disk)
+        with sim.instrument() as inst, pytest.raises(JournalWriteError) as info:
+            run_capture(plan, inst, run_dir, durable=False, assemble=False)
+        words = str(info.value)
+        assert words.startswith(f"{run_dir / 'journal.jsonl'}: cannot be written (No space left on device)")
+        assert f"continue with `brdfval capture resume {run_dir}`" in words
+        before = [r["key"] for r in read_journal(run_dir / "journal.jsonl") if r["type"] == "sample"]
+        assert len(before) == 3
+        monkeypatch.setattr(Journal, "__init__", opened)
+        with sim.instrument() as inst:
+            result = resume_capture(run_dir, inst)
+    keys = [r["key"] for r in read_journal(run_dir / "journal.jsonl") if r["type"] == "sample"]
+    assert keys[:3] == before and sorted(keys) == sorted(plan.sample_keys())
+    assert result.summary["samples"] == plan.count
