@@ -56,6 +56,7 @@ class MotionController(ABC):
         self.homed = False
         self.recoveries: list[str] = []
         self._last: NDArray | None = None
+        self._target: NDArray | None = None  # of the move under way, for a timeout's message
 
     # --- primitives a dialect provides --------------------------------------------------------
     @abstractmethod
@@ -99,8 +100,9 @@ class MotionController(ABC):
 
         A readback off ``target_deg`` by more than the rig's accuracy is recorded in `recoveries`
         (the next `move_to` re-homes when it still is)."""
-        readback = self.wait_idle(self.motion_timeout_s + self.move_time_factor * expected_s)
         target = self.rig.quantise(np.asarray(target_deg, dtype=np.float64).reshape(4))
+        self._target = target
+        readback = self.wait_idle(self.motion_timeout_s + self.move_time_factor * expected_s)
         err = np.abs(readback - target)
         if np.any(err > self.rig.accuracy_deg):
             worst = int(np.argmax(err))
@@ -129,16 +131,26 @@ class MotionController(ABC):
             if time.monotonic() > deadline:
                 self.stop()
                 raise MotionTimeout(
-                    f"axes still busy {timeout_s:.1f} s after the move started (stalled or blocked axis); "
-                    "motion stopped"
+                    f"axes still busy {timeout_s:.1f} s after the move started (stalled or blocked axis"
+                    f"{self._short_of_target(positions)}); motion stopped"
                 )
             if pause:
                 time.sleep(pause)
             pause = min(self.poll_s, max(2 * pause, 0.001))
 
+    def _short_of_target(self, positions: NDArray) -> str:
+        """``": 'name' at x deg for y"`` for the axes a timed-out move left short of its target."""
+        if self._target is None:
+            return ""
+        off = np.abs(positions - self._target) > self.rig.accuracy_deg
+        short = [f"{a.name!r} at {positions[k]:.3f} deg for {self._target[k]:.3f}"
+                 for k, a in enumerate(self.rig.axes) if off[k]]
+        return ": " + ", ".join(short) if short else ""
+
     def home(self) -> None:
         """Home all axes (required before absolute moves) and wait for the end of it."""
         self.homed = False  # until the homing ends: a controller reports "no reference" meanwhile
+        self._target = None
         self._start_home()
         self._last = self.wait_idle(
             self.motion_timeout_s + self.move_time_factor * 400.0 / min(a.max_speed for a in self.rig.axes)
@@ -166,6 +178,7 @@ class MotionController(ABC):
             current = self._last if self._last is not None else self._read_positions()
             moving = [k for k in range(4) if abs(current[k] - target[k]) > 1e-9]
             if moving:
+                self._target = self.rig.quantise(target)
                 self._start_moves(moving, target[moving])
                 expected = float(self.rig.move_time(current, target))
                 readback = self.wait_idle(self.motion_timeout_s + self.move_time_factor * expected)

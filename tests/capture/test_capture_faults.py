@@ -82,7 +82,9 @@ CASES = [
     ("drop=0.05", ("zaber", "grbl"), {}),
     ("garble=0.05", ("zaber", "grbl"), {}),
     ("reject@50", ("zaber",), {"grbl": (CommandRejected, "GRBL rejected")}),
-    ("timeout@50", (), {"zaber": (MotionTimeout, "still busy"), "grbl": (MotionTimeout, "still busy")}),
+    # a stalled axis is named with where it stands and where it was going
+    ("timeout@50", (), {d: (MotionTimeout, r"still busy .*axis: '[a-z_]+' at -?[\d.]+ deg for -?[\d.]+")
+                        for d in ("zaber", "grbl")}),
     (
         "disconnect@60",
         (),
