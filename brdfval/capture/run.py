@@ -831,6 +831,19 @@ def _execute(
 _RUN_START_FILES = {LOCK_NAME, "plan.json", "run.json"}
 
 
+def _check_live_reach(rig: Rig, source: SampleSource | None) -> None:
+    """Refuse a live run on a rig that cannot reach every grid direction: a live method may ask
+    for any, and a sample out of reach stopped the run at that sample, again at every resume."""
+    if source is None or isinstance(source, FixedPattern):
+        return
+    every = np.stack([g.ravel() for g in np.indices((6, 48, 6, 48))], axis=1)
+    try:
+        rig.axis_positions(grid_directions(every))
+    except BRDFValueError as exc:
+        raise BRDFValueError(f"a live method may ask for any grid direction, and rig {rig.name!r} cannot "
+                             f"reach them all ({exc}): widen its limits or measure a fixed plan") from exc
+
+
 def check_run_folder(run_dir: str | Path) -> None:
     """Refuse a ``run_dir`` a new run cannot start in (nothing is created or changed).
 
@@ -884,6 +897,7 @@ def run_capture(
     run_dir = Path(run_dir)
     if (source is None or isinstance(source, FixedPattern)) and plan.count == 0:
         raise BRDFValueError(f"the plan for {run_dir} has no samples: nothing to capture")
+    _check_live_reach(plan.rig, source)
     with folder_lock(run_dir, "brdfval capture run"):
         check_run_folder(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -930,6 +944,7 @@ def _resume_locked(
     finished = any(r["type"] == "end" for r in journal.records)
     journal.close()
     _check_plan_samples(run_dir, plan, journal.records)  # before anything moves
+    _check_live_reach(plan.rig, source)
     if (source is None or isinstance(source, FixedPattern)) and plan.count == 0:
         raise BRDFValueError(f"{run_dir / 'plan.json'} has no samples: nothing to capture")
     if finished:

@@ -285,3 +285,28 @@ def test_proposed1_live_capture_at_1438_within_1db_of_offline(fabric, tmp_path):
     offline = reconstruct(pattern.positions, fabric.at(pattern.positions))
     captured, expected = psnr(fabric, result.table), psnr(fabric, offline)
     assert abs(captured - expected) < 1.0, (captured, expected)
+
+
+def test_a_live_run_on_a_rig_that_cannot_reach_every_direction_is_refused_before_it_starts(tmp_path):
+    """A live method may ask for any grid direction; on a rig whose light arm stops at 60 deg a
+    run whose method asked for theta_i = 75 deg stopped there, with samples measured, and stopped
+    there again at every resume. Refused before the folder is made, naming the rig and the axis."""
+    from dataclasses import replace
+
+    from brdfval.sampling.measurement import StepSource, make_result
+
+    def steps():
+        first = reciprocal_positions()[[5, 50]]
+        yield first
+        yield np.array([[5, 0, 1, 24]])  # theta_i 75 deg, after two samples were measured
+        return make_result(first, np.ones((2, 3)), method="toy")
+
+    axes = list(RIG.axes)
+    axes[1] = replace(axes[1], max_deg=60.0)
+    short = replace(RIG, axes=tuple(axes), name="short-arm")
+    plan = make_plan(short, SamplingPattern(reciprocal_positions()[[5, 50]], method="uniform"))
+    words = r"rig 'short-arm' cannot reach them all \(axis 'light_elevation'"
+    with GonioSimulator(builtin_material("sim_anisotropic"), short) as sim, sim.instrument() as inst:
+        with pytest.raises(ValueError, match=words):
+            run_capture(plan, inst, tmp_path / "run", source=StepSource(steps()), durable=False)
+    assert not (tmp_path / "run").exists()
