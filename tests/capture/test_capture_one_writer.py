@@ -84,12 +84,23 @@ def _killed_run(tmp_path: Path, sim: GonioSimulator, n: int) -> tuple[Path, Path
     return run_dir, plan_path
 
 
-def test_two_concurrent_resumes_one_proceeds_the_other_is_refused(tmp_path):
+def test_two_concurrent_resumes_one_proceeds_the_other_is_refused(tmp_path, monkeypatch):
+    procs: list[subprocess.Popen] = []
+    render = GonioSimulator.render_frame
+
+    def while_both_run(self, exposure):
+        # the winner's frames wait while the other resume is still starting: the two overlap
+        # however fast the run is (it finished first once the camera pty was quick)
+        if len(procs) == 2 and all(p.poll() is None for p in procs):
+            time.sleep(0.05)
+        return render(self, exposure)
+
+    monkeypatch.setattr(GonioSimulator, "render_frame", while_both_run)
     with GonioSimulator(builtin_material("sim_anisotropic"), RIG, seed=4, drift_per_hour=0.0) as sim:
         run_dir, _ = _killed_run(tmp_path, sim, 50)
         argv = [sys.executable, "-m", "brdfval", "capture", "resume", str(run_dir), "--quiet"]
-        procs = [subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-                 for _ in range(2)]
+        procs += [subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                  for _ in range(2)]
         outcomes = [(p, *p.communicate(timeout=120)) for p in procs]
     ok = [o for o in outcomes if o[0].returncode == 0]
     refused = [o for o in outcomes if o[0].returncode != 0]
