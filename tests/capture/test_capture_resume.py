@@ -175,12 +175,11 @@ def test_ctrl_c_stops_the_run_and_names_the_resume(tmp_path, capsys, monkeypatch
     assert sorted(keys) == sorted(plan.sample_keys())
 
 
-@pytest.mark.slow
 def test_sigint_to_the_process_group_stops_the_run_at_once(tmp_path):
     """A real SIGINT to the `brdfval capture run` process group (a terminal's Ctrl-C) stops it
     with status 130 within seconds, the journal ending in an ``error`` record."""
     rig = Rig.default()
-    plan = make_plan(rig, SamplingPattern(reciprocal_positions()[::4000], method="uniform"))
+    plan = make_plan(rig, SamplingPattern(reciprocal_positions()[::1000], method="uniform"))
     plan_path = write_plan(plan, tmp_path / "plan.json")
     run_dir = tmp_path / "run"
     with GonioSimulator(builtin_material("sim_anisotropic"), rig, seed=2, drift_per_hour=0.0) as sim:
