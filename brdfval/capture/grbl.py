@@ -117,6 +117,23 @@ GRBL_ALARMS = {
 }
 
 _BANNER = re.compile(r"^Grbl(?:HAL)?\s+(\S+)\s*\[.*\]$", re.IGNORECASE)
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)"
+#: The documented status fields' values (interface.md, "Real-time Status Reports": ``Bf:15,128``,
+#: ``Ln:99999``, ``F:500``, ``FS:500,8000``, ``Pn:XYZPDHRS``, ``Ov:100,100,100``, ``A:SFM``; the
+#: document's earlier revisions show ``Ov:100,100``); the report carries no checksum, so a value of
+#: another form is a report corrupted on the line. The counts allow a value more (a fork's), and
+#: fields of other names (a fork's own) are kept unchecked.
+_FIELD_FORMS = {
+    "F": re.compile(_NUMBER),
+    "FS": re.compile(rf"{_NUMBER}(?:,{_NUMBER}){{1,2}}"),
+    "Bf": re.compile(r"\d+,\d+"),
+    "Ln": re.compile(r"\d+"),
+    "Ov": re.compile(r"\d+(?:,\d+){1,3}"),
+    "Pn": re.compile(r"[A-Z]+"),
+    "A": re.compile(r"[A-Z]+"),
+    "WCO": re.compile(rf"{_NUMBER}(?:,{_NUMBER})*"),
+}
+_POSITION = re.compile(rf"{_NUMBER}(?:,{_NUMBER})*")
 _STATES = ("Idle", "Run", "Hold", "Jog", "Alarm", "Door", "Check", "Home", "Sleep")
 _STATE = re.compile(r"^(" + "|".join(_STATES) + r")(?::(\d))?$")
 _FIELD = re.compile(r"^([A-Za-z]+):(.*)$")
@@ -163,7 +180,7 @@ class GrblStatus:
         if not m or len(parts) < 2:
             return None
         pos = _FIELD.match(parts[1])
-        if not pos or pos.group(1) not in ("MPos", "WPos"):
+        if not pos or pos.group(1) not in ("MPos", "WPos") or not _POSITION.fullmatch(pos.group(2)):
             return None
         values = _floats(pos.group(2))
         if values is None:
@@ -171,10 +188,13 @@ class GrblStatus:
         fields = {}
         for part in parts[2:]:
             f = _FIELD.match(part)
-            if not f:
+            if not f or f.group(1) in fields:
+                return None
+            form = _FIELD_FORMS.get(f.group(1))
+            if form is not None and not form.fullmatch(f.group(2)):
                 return None
             fields[f.group(1)] = f.group(2)
-        if "WCO" in fields and (_floats(fields["WCO"]) or ()) == ():
+        if "WCO" in fields and len(_floats(fields["WCO"]) or ()) != len(values):
             return None
         sub = int(m.group(2)) if m.group(2) is not None else None
         return cls(m.group(1), sub, pos.group(1), values, fields)
@@ -207,6 +227,9 @@ class GrblConnection(SerialLine):
         self.messages: list[str] = []
         self.alarm: int | None = None
         self.resets = 0
+        #: values per position, from the first status report (`GrblMotion`); a report with
+        #: another count was corrupted on the line (a digit turned into a comma) and is asked again
+        self.axes: int | None = None
         line = self._await_banner(time.monotonic() + reset_wait_s) if reset_wait_s > 0 else None
         if line is None:
             self.soft_reset()
@@ -251,8 +274,22 @@ class GrblConnection(SerialLine):
             if line is not None:
                 return line
         raise ReplyTimeout(
-            f"no GRBL welcome message after a soft reset on {self.port.port!r} within {self.timeout} s"
+            f"no GRBL welcome message after a soft reset on {self.port.port!r} within {self.timeout} s: "
+            + self._identify_hint()
         )
+
+    def _identify_hint(self) -> str:
+        """What the lines received say about a port that never printed GRBL's welcome message."""
+        port = self.port.port
+        if not self.messages:
+            return (f"nothing answered: is {port!r} a GRBL controller's port (a Zaber controller: dialect "
+                    f"'zaber', --dialect zaber), is it on and at {self.port.baudrate} baud?")
+        first = self.messages[0]
+        if any(line.startswith(("@", "!", "#")) for line in self.messages):
+            return (f"{port!r} answers as a Zaber ASCII device ({first!r}): use dialect 'zaber' "
+                    "(--dialect zaber)")
+        return (f"what answers on {port!r} ({first!r}) is not GRBL: is it the motion controller's port "
+                "(not the camera's)?")
 
     def _response(self, line: str, wait: float, messages: list[str]) -> str | None:
         """Read until the response to ``line``: ``"ok"``, or None (nothing, or a garbled line)."""
@@ -343,6 +380,10 @@ class GrblConnection(SerialLine):
                     self.alarm = code
                     raise ControllerAlarm(f"GRBL alarm: ALARM:{code} ({GRBL_ALARMS.get(code, '?')})")
                 parsed = GrblStatus.parse(reply)
+                if parsed is not None and self.axes not in (None, len(parsed.position)):
+                    problem = (f"garbled status report {reply!r} ({len(parsed.position)} values for "
+                               f"{self.axes} axes)")
+                    continue
                 if parsed is not None:
                     return parsed
                 if _is_push(reply) and not reply.startswith("<"):
@@ -415,6 +456,7 @@ class GrblMotion(MotionController):
         self.settings = conn.read_settings()
         first = conn.status()
         self.n_axes = len(first.position)
+        conn.axes = self.n_axes
         letters = AXIS_LETTERS[: self.n_axes]
         missing = [c for c in self._letters if c not in letters]
         if self.n_axes < len(rig.axes) or missing:

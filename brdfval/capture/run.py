@@ -48,6 +48,7 @@ lock) counts once (`brdfval.capture.journal.unique_samples`).
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import shutil
@@ -65,7 +66,7 @@ from brdfval.capture.assemble import table_from_bonn, table_from_grid_samples
 from brdfval.capture.calibration import UNITS, Calibration
 from brdfval.capture.camera import Camera, roi_stats
 from brdfval.capture.instrument import InstrumentError
-from brdfval.capture.journal import JOURNAL_NAME, Journal, unique_samples
+from brdfval.capture.journal import JOURNAL_NAME, Journal, JournalWriteError, unique_samples
 from brdfval.capture.light import GrblLaserLight, Light, ZaberLamp
 from brdfval.capture.motion import MotionController
 from brdfval.capture.planner import (
@@ -90,6 +91,7 @@ __all__ = [
     "FixedPattern",
     "Instrument",
     "connect",
+    "check_run_folder",
     "run_capture",
     "resume_capture",
     "results_from_journal",
@@ -615,6 +617,38 @@ def _white_reflectance(run_dir: Path) -> float:
     return float(meta.get("white_reflectance", 0.99))
 
 
+def _check_plan_samples(run_dir: Path, plan: CapturePlan, records: list[dict[str, Any]]) -> None:
+    """Refuse a journal holding samples its run's plan does not have (a journal of another run).
+
+    A run of a plan (``run.json`` ``source`` "plan") journals only the plan's samples and, marked
+    ``extra``, the other nodes of its swept slices; a sample of neither came from another run's
+    journal (copied or restored by hand) and would enter the table as if measured here. A live
+    method's samples are its own choice, so its runs are not checked.
+
+    Raises
+    ------
+    BRDFFormatError
+        Naming the journal, the first such record's line and how many there are.
+    """
+    try:
+        source = json.loads((run_dir / "run.json").read_text()).get("source")
+    except (OSError, ValueError, AttributeError):
+        source = None
+    if source != "plan":
+        return
+    keys = set(plan.sample_keys())
+    foreign = [(n, r["key"]) for n, r in enumerate(records, start=1)
+               if r["type"] == "sample" and not r.get("extra") and r["key"] not in keys]
+    if foreign:
+        line, key = foreign[0]
+        raise BRDFFormatError(
+            run_dir / JOURNAL_NAME,
+            f"line {line} is a sample at {key} (theta_i, phi_i, theta_v, phi_v) that "
+            f"{run_dir / 'plan.json'} does not hold ({len(foreign)} such sample records): a journal of "
+            "another run? Nothing was measured or changed; put this run's own journal back",
+        )
+
+
 def results_from_journal(
     run_dir: str | Path, plan: CapturePlan | None = None, assemble: bool = True
 ) -> tuple[BRDFTable | None, NDArray, NDArray, dict]:
@@ -647,6 +681,7 @@ def _results(
         records = journal.records
     finally:
         journal.close()
+    _check_plan_samples(run_dir, plan, records)
     samples, duplicates = unique_samples(records)
     if not samples:
         raise BRDFFormatError(
@@ -767,15 +802,20 @@ def _execute(
             runner.run(source or FixedPattern(plan))
         except (InstrumentError, BRDFValError, KeyboardInterrupt) as exc:
             message = str(exc) or type(exc).__name__
-            journal.append(
-                {
-                    "type": "error",
-                    "error": type(exc).__name__,
-                    "message": message,
-                    "t_model": runner.t_model,
-                    "t_wall": time.time(),
-                }
-            )
+            with contextlib.suppress(JournalWriteError):  # a disk that refused a record refuses this
+                journal.append(
+                    {
+                        "type": "error",
+                        "error": type(exc).__name__,
+                        "message": message,
+                        "t_model": runner.t_model,
+                        "t_wall": time.time(),
+                    }
+                )
+            if isinstance(exc, JournalWriteError):
+                raise JournalWriteError(exc.path, f"{exc.problem}: make room (or make it writable) "
+                                                  f"and continue with `brdfval capture resume {run_dir}`"
+                                        ) from exc
             if isinstance(exc, InstrumentError):
                 raise type(exc)(
                     f"{message}; the journal in {run_dir} is intact: continue with "
@@ -789,6 +829,47 @@ def _execute(
 
 #: What `run_capture` may find in its folder: its lock, and the files of a start that failed early.
 _RUN_START_FILES = {LOCK_NAME, "plan.json", "run.json"}
+
+
+def _check_live_reach(rig: Rig, source: SampleSource | None) -> None:
+    """Refuse a live run on a rig that cannot reach every grid direction: a live method may ask
+    for any, and a sample out of reach stopped the run at that sample, again at every resume."""
+    if source is None or isinstance(source, FixedPattern):
+        return
+    every = np.stack([g.ravel() for g in np.indices((6, 48, 6, 48))], axis=1)
+    try:
+        rig.axis_positions(grid_directions(every))
+    except BRDFValueError as exc:
+        raise BRDFValueError(f"a live method may ask for any grid direction, and rig {rig.name!r} cannot "
+                             f"reach them all ({exc}): widen its limits or measure a fixed plan") from exc
+
+
+def check_run_folder(run_dir: str | Path) -> None:
+    """Refuse a ``run_dir`` a new run cannot start in (nothing is created or changed).
+
+    A new run starts in a missing or empty folder, or one holding only what a start that failed
+    early left (`_RUN_START_FILES`). `run_capture` checks under the folder's lock; a caller may
+    check before taking the lock, so that a refused folder is not given a lock file.
+
+    Raises
+    ------
+    BRDFValueError
+        The folder holds a run journal (continue it with `resume_capture`).
+    BRDFPathError
+        ``run_dir`` is a file, or holds files not a run's.
+    """
+    run_dir = Path(run_dir)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise BRDFPathError(run_dir, "is a file, not a folder: a capture starts in a new or empty folder")
+    if not run_dir.exists():
+        return
+    if (run_dir / JOURNAL_NAME).exists():
+        raise BRDFValueError(f"{run_dir} already holds a run journal; use resume_capture / "
+                             "`capture resume`")
+    foreign = sorted(p.name for p in run_dir.iterdir() if p.name not in _RUN_START_FILES)
+    if foreign:
+        raise BRDFPathError(run_dir, f"holds {foreign[0]}{' and more' if len(foreign) > 1 else ''}, "
+                                     "not a run's: a capture starts in a new or empty folder")
 
 
 def run_capture(
@@ -816,14 +897,9 @@ def run_capture(
     run_dir = Path(run_dir)
     if (source is None or isinstance(source, FixedPattern)) and plan.count == 0:
         raise BRDFValueError(f"the plan for {run_dir} has no samples: nothing to capture")
+    _check_live_reach(plan.rig, source)
     with folder_lock(run_dir, "brdfval capture run"):
-        if (run_dir / JOURNAL_NAME).exists():
-            raise BRDFValueError(f"{run_dir} already holds a run journal; use resume_capture / "
-                                 "`capture resume`")
-        foreign = sorted(p.name for p in run_dir.iterdir() if p.name not in _RUN_START_FILES)
-        if foreign:
-            raise BRDFPathError(run_dir, f"holds {foreign[0]}{' and more' if len(foreign) > 1 else ''}, "
-                                         "not a run's: a capture starts in a new or empty folder")
+        check_run_folder(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         if plan_path is not None:
             shutil.copyfile(plan_path, run_dir / "plan.json")
@@ -867,6 +943,8 @@ def _resume_locked(
     journal = Journal(run_dir / JOURNAL_NAME)
     finished = any(r["type"] == "end" for r in journal.records)
     journal.close()
+    _check_plan_samples(run_dir, plan, journal.records)  # before anything moves
+    _check_live_reach(plan.rig, source)
     if (source is None or isinstance(source, FixedPattern)) and plan.count == 0:
         raise BRDFValueError(f"{run_dir / 'plan.json'} has no samples: nothing to capture")
     if finished:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import signal
 import sys
 import threading
+from collections.abc import Iterator
 
 from brdfval.cli import add_command
 from brdfval.cli._arguments import (
@@ -52,10 +54,18 @@ def _material(spec: str | None):
 
     from brdfval.capture.sim import builtin_material
     from brdfval.data.formats import read_brdf
+    from brdfval.errors import BRDFPathError, BRDFValError
 
     if spec and Path(spec).exists():
         return read_brdf(spec, clamp_negatives=True)
-    return builtin_material(spec) if spec else builtin_material()
+    if not spec:
+        return builtin_material()
+    try:
+        return builtin_material(spec)
+    except BRDFValError as exc:
+        if Path(spec).suffix or "/" in spec:  # meant as a file: say that it is not there
+            raise BRDFPathError(spec, f"no such file (and {exc})") from exc
+        raise
 
 
 def _gonio_sim(args: argparse.Namespace) -> int:
@@ -126,6 +136,23 @@ def _plan(args: argparse.Namespace) -> int:
             from brdfval.errors import BRDFFormatError
 
             raise BRDFFormatError(args.pattern, "has no samples: nothing to plan")
+        params = pattern.parameters or {}
+        if params.get("aligned") and "rotation_steps" not in params:
+            import warnings
+
+            # global's pattern is the database's, in the frame its materials were turned into
+            # (brdfval.sampling.global_pattern): offline, the query's 48 alignment-slice values turn
+            # it onto the query first (pattern_for_query); measured as it is, it fits a specimen
+            # only when that lies as the alignment template does
+            warnings.warn(
+                f"{args.pattern}: this {pattern.method} pattern is in the database's aligned frame, not "
+                "turned onto a specimen (Section 5); its samples are measured where they lie, which "
+                "matches the method only for a specimen whose anisotropy axis lies as the alignment "
+                "template's (brdfval.sampling.global_pattern.pattern_for_query turns it from the 48 "
+                "alignment-slice values)",
+                UserWarning,
+                stacklevel=1,
+            )
         plan = make_plan(rig, pattern, optimise=not args.no_optimise)
     else:
         plan = make_plan(rig, kind="bonn" if args.bonn else "full", optimise=not args.no_optimise)
@@ -216,6 +243,43 @@ def _report(result) -> None:
         print(f"  check: {check}")
 
 
+@contextlib.contextmanager
+def _run_folder(out: str, command: str) -> Iterator[None]:
+    """Hold the lock of a run folder for the block (taken before the port is opened).
+
+    A new run's folder is checked first (`brdfval.capture.run.check_run_folder`), so that a
+    refused folder is not given a lock file; a folder this command created and that still holds
+    nothing but its lock when the block fails (a controller that did not answer) is removed
+    again. A Ctrl-C says how to continue once the journal exists.
+    """
+    from pathlib import Path
+
+    from brdfval.capture.journal import JOURNAL_NAME
+    from brdfval.capture.run import check_run_folder
+    from brdfval.data.formats._lock import LOCK_NAME, folder_lock
+
+    folder = Path(out)
+    new = command.endswith(" run")
+    if new:
+        check_run_folder(folder)
+    made = [f for f in (folder, *folder.parents) if not f.exists()]  # what the lock will create
+    with folder_lock(folder, command):
+        try:
+            yield
+        except KeyboardInterrupt:
+            if (folder / JOURNAL_NAME).exists():
+                print(f"brdfval capture: stopped; the journal in {folder} holds every sample measured: "
+                      f"continue with `brdfval capture resume {folder}`", file=sys.stderr)
+            raise
+        except BaseException:
+            if made and {p.name for p in folder.iterdir()} <= {LOCK_NAME}:
+                with contextlib.suppress(OSError):
+                    (folder / LOCK_NAME).unlink()
+                    for f in made:  # the folder, then the parents made for it (rmdir: only if empty)
+                        f.rmdir()
+            raise
+
+
 def _live_source(spec: dict | None):
     """A live method's sample source from its run.json description (None: the plan's samples)."""
     if not spec:
@@ -241,9 +305,7 @@ def _run(args: argparse.Namespace) -> int:
         raise BRDFValueError("--live needs --count (the number of samples the method may take)")
     source = _live_source(live)
     _check_camera(args)
-    from brdfval.data.formats._lock import folder_lock
-
-    with folder_lock(args.out, "brdfval capture run"):  # before the port is opened
+    with _run_folder(args.out, "brdfval capture run"):  # before the port is opened
         inst = _connect(args, plan.rig)
         try:
             result = run_capture(
@@ -267,6 +329,7 @@ def _run(args: argparse.Namespace) -> int:
 def _resume(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from brdfval.capture.instrument import InstrumentDisconnected
     from brdfval.capture.planner import read_plan
     from brdfval.capture.run import resume_capture
 
@@ -277,15 +340,25 @@ def _resume(args: argparse.Namespace) -> int:
         from brdfval.errors import BRDFFormatError
 
         raise BRDFFormatError(run_dir / "run.json", f"cannot be read ({exc})") from exc
+    recorded = []
     for key in ("port", "dialect", "camera_port", "light_port"):
         if getattr(args, key) is None:
             setattr(args, key, meta.get(key))
+            if key.endswith("port") and meta.get(key):
+                recorded.append(f"--{key.replace('_', '-')} {meta[key]}")
     plan = read_plan(run_dir / "plan.json")
     _check_camera(args)
-    from brdfval.data.formats._lock import folder_lock
-
-    with folder_lock(run_dir, "brdfval capture resume"):  # before the port is opened
-        inst = _connect(args, plan.rig)
+    with _run_folder(args.run_dir, "brdfval capture resume"):  # before the port is opened
+        try:
+            inst = _connect(args, plan.rig)
+        except InstrumentDisconnected as exc:
+            if not recorded or "cannot open" not in str(exc):
+                raise
+            # a port that went away (a restarted simulator, a USB adapter re-plugged) has a new name
+            raise InstrumentDisconnected(
+                f"{exc}; the run's {' and '.join(recorded)} come from {run_dir / 'run.json'}: give the "
+                "ports the instrument answers on now"
+            ) from exc
         try:
             result = resume_capture(run_dir, inst, progress=not args.quiet,
                                     source=_live_source(meta.get("live")))

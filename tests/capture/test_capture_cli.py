@@ -196,3 +196,74 @@ def test_live_method_from_the_command_line(tmp_path, capsys, toy_live_method):
     assert meta["live"]["method"] == "toy" and meta["source"] == "StepSource"
     assert main(argv[:-4] + ["--live", "toy"]) == 1
     assert "--live needs --count" in capsys.readouterr().err
+
+
+def test_a_refused_or_failed_start_leaves_the_folders_as_they_were(tmp_path, capsys):
+    """A start refused before anything is measured adds nothing: a folder of someone else's files
+    gets no lock file, and a folder the command made for a controller that is not there (or is
+    refused) is removed again. Before, both were left holding a ``.brdfval.lock``."""
+    from brdfval.capture.planner import make_plan, write_plan
+
+    rig = Rig.default()
+    pattern = SamplingPattern(reciprocal_positions()[[5, 500, 5000]], method="uniform")
+    plan = write_plan(make_plan(rig, pattern), tmp_path / "plan.json")
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / "notes.txt").write_text("mine\n")
+    with GonioSimulator(builtin_material("sim_anisotropic"), rig, dialect="grbl", grbl_axes=3) as sim:
+        base = ["capture", "run", "--plan", str(plan), "--quiet", "--dialect", "grbl"]
+        assert main([*base, "--port", sim.url, "--out", str(theirs)]) == 1
+        assert "holds notes.txt, not a run's" in capsys.readouterr().err
+        assert sorted(p.name for p in theirs.iterdir()) == ["notes.txt"]
+        assert main([*base, "--port", sim.url, "--out", str(tmp_path / "new" / "run")]) == 1
+        assert "3 axes (XYZ)" in capsys.readouterr().err
+        assert main([*base, "--port", "/dev/nonexistent-tty", "--camera-port", sim.camera_port,
+                     "--out", str(tmp_path / "run2")]) == 1
+        assert "cannot open serial port" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists() and not (tmp_path / "run2").exists()
+
+
+def test_resume_on_ports_that_went_away_says_they_came_from_run_json(tmp_path, capsys):
+    """A resume takes its ports from run.json; when they are gone (a restarted simulator, a
+    re-plugged USB adapter: a new device name) the error says where they came from and to give
+    the current ones (it named only the port)."""
+    from brdfval.capture.planner import make_plan, write_plan
+
+    plan = make_plan(Rig.default(), SamplingPattern(reciprocal_positions()[[5, 500]], method="uniform"))
+    run = tmp_path / "run"
+    run.mkdir()
+    write_plan(plan, run / "plan.json")
+    meta = {"plan_digest": plan.digest(), "source": "plan", "port": "/dev/nonexistent-tty",
+            "camera_port": "/dev/nonexistent-camera", "dialect": "zaber", "light_port": None}
+    (run / "run.json").write_text(json.dumps(meta))
+    (run / "journal.jsonl").write_text('{"type":"segment","segment":0,"t_model":0.0}\n')
+    assert main(["capture", "resume", str(run), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "cannot open" in err
+    assert "--port /dev/nonexistent-tty and --camera-port /dev/nonexistent-camera" in err
+    assert f"come from {run / 'run.json'}: give the ports" in err
+    assert (run / "journal.jsonl").read_text() == '{"type":"segment","segment":0,"t_model":0.0}\n'
+
+
+def test_planning_a_global_pattern_in_the_aligned_frame_warns(tmp_path, capsys):
+    """`brdfval sample --method global` writes the database's pattern in its aligned frame; the
+    method turns it onto each query from the alignment slice first (global_pattern._select,
+    pattern_for_query). Planned as it is, a capture measures it unturned: said, not silent."""
+    positions = reciprocal_positions()[[5, 500, 5000]]
+    aligned = SamplingPattern(positions, method="global", parameters={"aligned": True})
+    write_pattern(aligned, tmp_path / "g.json")
+    write_pattern(SamplingPattern(positions, method="uniform"), tmp_path / "u.json")
+    for name, warned in (("g.json", True), ("u.json", False)):
+        argv = ["capture", "plan", "--pattern", str(tmp_path / name), "--out", str(tmp_path / f"plan_{name}")]
+        assert main(argv) == 0
+        assert ("aligned frame, not turned onto a specimen" in capsys.readouterr().err) is warned
+
+
+def test_gonio_sim_material_that_is_neither_a_file_nor_a_builtin_name(tmp_path, capsys):
+    """`--material` takes a table file or a built-in name; a missing file was reported as an
+    unknown built-in name only."""
+    missing = tmp_path / "m003_carpet01.bin"
+    assert main(["gonio-sim", "--material", str(missing), "--no-stdin"]) == 1
+    assert f"{missing}: no such file (and no material named" in capsys.readouterr().err
+    assert main(["gonio-sim", "--material", "m999_nothing", "--no-stdin"]) == 1
+    assert "no material named 'm999_nothing' in the built-in database" in capsys.readouterr().err

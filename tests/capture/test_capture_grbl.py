@@ -117,6 +117,30 @@ def test_status_reports_follow_the_documented_format():
     assert GrblStatus.parse("<Idle|FS:0,0|MPos:1,2,3>") is None  # the position is always the second field
 
 
+
+def test_status_fields_of_their_documented_form_pass_and_corrupted_ones_do_not():
+    """interface.md, "Real-time Status Reports": ``F:500``, ``FS:500,8000``, ``Bf:15,128``,
+    ``Ln:99999``, ``Pn:XYZADHRS`` letters, ``Ov:`` percentages (two in the document's earlier
+    revisions, three in 1.1h), ``A:SFM``, fields in any order; a fork's own fields pass unchecked.
+    A report with a field of another form, a WCO of another length or a field twice was corrupted
+    on the line."""
+    good = [
+        "<Idle|MPos:0.000,0.000,0.000|FS:0,0|Ov:100,100>",
+        "<Idle|MPos:0.000,0.000,0.000|F:500|Ov:100,100,100|A:SFM|Bf:15,128|Ln:99999|Pn:XZ>",
+        "<Run|WPos:1.000,2.000,3.000,4.000|FS:500,8000|SD:1.2|WCO:1.000,2.000,3.000,4.000>",
+    ]
+    bad = [
+        "<Idle|MPos:0.000,0.000,0.000|FS:&,0>",
+        "<Idle|MPos:0.000,0.000,0.000|Ov:1#0,100,100>",
+        "<Idle|MPos:0.000,0.000,0.000|Pn:X3>",
+        "<Idle|MPos:1.000,2.000,3.000|WCO:1.000,2.000,3.000,4.000>",
+        "<Idle|MPos:1.000,2.000,3.000|FS:0,0|FS:0,0>",
+        "<Idle|MPos:1.000,,3.000>",
+    ]
+    assert all(GrblStatus.parse(x) is not None for x in good)
+    assert all(GrblStatus.parse(x) is None for x in bad)
+
+
 def _corrupt(printout: bytes, old: bytes, new: bytes) -> bytes:
     assert printout.count(old) == 1
     return printout.replace(old, new)
@@ -342,3 +366,52 @@ def test_end_of_run_limit_pin_check():
         m.home()
         found = m.end_of_run_check()
     assert len(found) == 1 and "light_elevation" in found[0] and "lost" in found[0]
+
+
+@pytest.mark.parametrize(
+    "on_open, words",
+    [
+        (b"", r"on 'replay'.*nothing answered: is 'replay' a GRBL controller's port.*--dialect zaber"),
+        (b"!01 1 IDLE --\r\n", r"'replay' answers as a Zaber ASCII device.*'!01 1 IDLE --'.*dialect zaber"),
+        (b"ERR unknown command\r\n", r"\('ERR unknown command'\) is not GRBL"),
+    ],
+    ids=["silent", "zaber", "other"],
+)
+def test_a_port_without_grbl_is_named_with_what_answered(on_open, words):
+    """GRBL prints its welcome message after a soft reset, ctrl-x (``commands.md``, "ASCII
+    Realtime Command Descriptions"; ``interface.md``, "Welcome Message"); a Zaber device ignores
+    the byte (ASCII Protocol Manual: characters outside the protocol are discarded) and sends
+    only its own ``@``/``!``/``#`` lines. The error says what answered and which dialect to use;
+    before, it said only that no welcome message came."""
+    exchanges = [(b"\x18", b"")] * 3
+    with expected_protocol(exchanges, on_open=on_open) as port, pytest.raises(ReplyTimeout, match=words):
+        GrblConnection(port, timeout=0.05, retries=2, reset_wait_s=0.05)
+
+
+def test_a_status_report_corrupted_on_the_line_is_asked_again_not_taken_for_lost_steps():
+    """GRBL's status reports carry no checksum (interface.md, "Real-time Status Reports"). A
+    report whose position has a value too many (a digit turned into a comma, which read Z as -7
+    for -75 and re-homed the rig for 'lost steps'), or whose ``FS:`` is not two numbers, is asked
+    again; a well-formed report off the target is read once more before it counts as a miss, so
+    one corrupted digit costs one '?' instead of a re-home."""
+    target = RIG.quantise([10.0, 0.0, -180.0, 0.0])
+    moved = [WCO[0] + target[0], HOMED[1], HOMED[2], HOMED[3]]
+    torn = status("Idle", moved, "FS:0,0").replace(b"-360.000", b"-36,.000")
+    assert torn.count(b",") == status("Idle", moved, "FS:0,0").count(b",") + 1
+    exchanges = (
+        connect_script()
+        + home_script()
+        + [
+            (b"G90 G0 X10.0001\n", b"ok\r\n"),
+            (b"?", torn),  # five values for four axes
+            (b"?", status("Idle", moved, "FS:&,0")),  # a field not of its documented form
+            (b"?", status("Idle", [moved[0] + 70.0, *moved[1:]], "FS:0,0")),  # one digit off: 2 -> 9
+            (b"?", status("Idle", moved, "FS:0,0")),  # read again: at the target
+        ]
+    )
+    with expected_protocol(exchanges, on_open=BANNER) as port:
+        m = grbl(port)
+        m.home()
+        got = m.move_to(target)
+    assert np.allclose(got, target, atol=0.001) and not m.recoveries
+    assert m.conn.retry_count == 2

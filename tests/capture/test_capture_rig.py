@@ -116,3 +116,45 @@ def test_bonn_directions_are_81_by_81():
     assert d.shape == (6561, 4)
     assert len(np.unique(d, axis=0)) == 6561
     assert sorted(np.unique(d[:, 0]).tolist()) == [0, 15, 30, 45, 60, 75]
+
+
+@pytest.mark.parametrize(
+    "line, words",
+    [
+        ("steps_per_degree = 0", r"axis 'platform': steps_per_degree = 0 is not a positive finite number"),
+        ("max_deg = 1e400", r"axis 'platform': max_deg = inf is not a finite number"),
+        ("min_deg = 200.0", r"axis 'platform': max_deg = 180.0 is not above min_deg = 200.0"),
+        ("accel = nan", r"axis 'platform': accel = nan is not a positive"),
+        ("home_deg = -inf", r"axis 'platform': home_deg = -inf is not a finite number"),
+    ],
+)
+def test_a_rig_file_value_that_cannot_drive_an_axis_is_named(tmp_path, line, words):
+    """Each value a move time, a limit or a step count is computed from is checked by name (a zero
+    steps_per_degree was an internal error, an infinite range was accepted)."""
+    path = tmp_path / "rig.toml"
+    path.write_text(f'name = "bench"\n[[axes]]\nname = "platform"\n{line}\n')
+    with pytest.raises(BRDFFormatError, match=rf"rig.toml: does not describe a rig .*{words}"):
+        Rig.from_file(path)
+    path.write_text('name = "bench"\nsettle_s = -1.0\n')
+    with pytest.raises(BRDFFormatError, match=r"settle_s = -1.0 is not a finite number >= 0"):
+        Rig.from_file(path)
+
+
+def test_a_misspelt_axis_name_among_named_entries_is_refused(tmp_path):
+    """Entries naming default axes update them; an entry of another name takes the axis in its
+    position. Mixed, a misspelt name put its values on another axis (here the platform's steps
+    per degree on the light elevation, entry 1); now refused by entry. A rig of its own names
+    (none a default one) still gives its axes by position."""
+    path = tmp_path / "rig.toml"
+    path.write_text('[[axes]]\nname = "camera_elevation"\nmax_speed = 2.0\n'
+                    '[[axes]]\nname = "platfrom"\nsteps_per_degree = 1000.0\n')
+    with pytest.raises(BRDFFormatError, match=r"axis entry 1 \('platfrom'\) is not one of the rig's axes"):
+        Rig.from_file(path)
+    path.write_text('[[axes]]\nname = "turntable"\nmax_speed = 30.0\n')
+    rig = Rig.from_file(path)
+    assert rig.axes[0].name == "turntable" and rig.axes[0].max_speed == 30.0
+    assert rig.axes[1:] == Rig.default().axes[1:]
+    assert Rig.from_dict(rig.to_dict()) == rig  # all four in position order, as plans store them
+    path.write_text('[[axes]]\nname = "platform"\nmax_speed = 30.0\n[[axes]]\nname = "platform"\n')
+    with pytest.raises(BRDFFormatError, match=r"axis entries 0 and 1 are both for axis 0 \('platform'\)"):
+        Rig.from_file(path)
