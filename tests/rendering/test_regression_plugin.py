@@ -338,12 +338,11 @@ def test_html_summary_of_failures_opens_in_chromium(pytester, tmp_path):
 @pytest.mark.parametrize("level", ["5", "0", "1", "-0.01", "nan", "abc"])
 def test_significance_outside_0_1_is_a_usage_error(pytester, level):
     """Outside (0, 1) the Sidak level is NaN, 0 or 1: ``5`` (meant as 5 %) or ``0`` used to pass a
-    changed image; it is refused before any test runs (a real pytest subprocess)."""
+    changed image; it is refused before any test runs."""
     user_file(pytester, 0.5)
     pytester.runpytest("--regen-references").assert_outcomes(passed=1)
     user_file(pytester, 0.6)
-    result = pytester.runpytest_subprocess(f"--image-regression-significance={level}",
-                                           "-p", "no:cacheprovider")
+    result = pytester.runpytest(f"--image-regression-significance={level}")
     assert result.ret == pytest.ExitCode.USAGE_ERROR
     result.stderr.fnmatch_lines(["*argument --image-regression-significance:*"])
     assert "passed" not in result.stdout.str()
@@ -363,18 +362,16 @@ def test_a_passing_run_replaces_the_stale_summary_page_it_wrote(pytester, tmp_pa
     pytester.runpytest("--regen-references").assert_outcomes(passed=1)
     out = tmp_path / "failures"
     user_file(pytester, 0.6)
-    pytester.runpytest_subprocess(f"--image-regression-output={out}", "-p", "no:cacheprovider"
-                                  ).assert_outcomes(failed=1)
+    pytester.runpytest(f"--image-regression-output={out}").assert_outcomes(failed=1)
     assert "1 failed comparison" in (out / "summary.html").read_text()
     user_file(pytester, 0.5)
-    result = pytester.runpytest_subprocess(f"--image-regression-output={out}", "-p", "no:cacheprovider")
+    result = pytester.runpytest(f"--image-regression-output={out}")
     result.assert_outcomes(passed=1)
     result.stdout.fnmatch_lines(["*no failed comparisons*summary.html now says so*"])
     page = (out / "summary.html").read_text()
     assert "0 failed comparisons" in page and "test_user.py::test_sphere" not in page
     (out / "summary.html").write_text("a page of the user's own")
-    pytester.runpytest_subprocess(f"--image-regression-output={out}", "-p", "no:cacheprovider"
-                                  ).assert_outcomes(passed=1)
+    pytester.runpytest(f"--image-regression-output={out}").assert_outcomes(passed=1)
     assert (out / "summary.html").read_text() == "a page of the user's own"
 
 
