@@ -1,12 +1,13 @@
-"""Shared fixtures: small deterministic tables, the path of the real measured RGL files, and a
-fresh interpreter for code that must choose its own Mitsuba variant."""
+"""Shared fixtures: small deterministic tables, the path of the real measured RGL files, a fresh
+interpreter for code that must choose its own Mitsuba variant, and built-in databases whose
+materials are measured once per test session."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -49,3 +50,27 @@ def run_python() -> Callable[..., subprocess.CompletedProcess]:
         return out
 
     return run
+
+
+@pytest.fixture(scope="session")
+def built_db(tmp_path_factory) -> Callable[[Path, Sequence[str]], Path]:
+    """``built_db(folder, names)``: what ``build_database(folder, names=names)`` (seed 0, the
+    default instrument) makes, each material measured once per test session.
+
+    A material of the built-in database is a function of its name, the seed, the generator and
+    the instrument alone, so a later database takes copies of the files measured for an earlier
+    one (`brdfval.cli.main_job.seed_from_built`, as the main job does); `build_database` then
+    checks each copy against its entry's checksum and writes the index. The folder is the test's
+    own. For tests that need a database; the tests of building one call `build_database`.
+    """
+    from brdfval.cli.main_job import seed_from_built
+    from brdfval.databases import build_database
+
+    measured = tmp_path_factory.mktemp("measured") / "db"
+
+    def build(folder: Path, names: Sequence[str]) -> Path:
+        build_database(measured, names=list(names), workers=1, progress=False)
+        seed_from_built(folder, measured, names)
+        return build_database(folder, names=list(names), workers=1, progress=False)
+
+    return build

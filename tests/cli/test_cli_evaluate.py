@@ -11,15 +11,13 @@ import pytest
 
 from brdfval.cli import main
 from brdfval.data.database import material_names
-from brdfval.databases import build_database
 
 NAMES = [material_names()[i] for i in (2, 20)]
 
 
 @pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    return build_database(tmp_path_factory.mktemp("cli-evaluate") / "db", names=NAMES, workers=1,
-                          progress=False)
+def db(tmp_path_factory, built_db):
+    return built_db(tmp_path_factory.mktemp("cli-evaluate") / "db", NAMES)
 
 
 def test_a_count_above_the_distinct_samples_is_refused_before_anything(db, tmp_path, capsys):

@@ -11,7 +11,6 @@ import pytest
 
 from brdfval.data.database import material_names
 from brdfval.data.metrics import psnr
-from brdfval.databases import build_database
 from brdfval.experiments.evaluate import EvaluateConfig, reconstruct_result, run_evaluate
 
 DB_NAMES = [material_names()[i] for i in (2, 20, 45, 62, 101)]
@@ -32,9 +31,9 @@ def _rows(out):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, built_db):
     root = tmp_path_factory.mktemp("evaluate")
-    db = build_database(root / "db", names=DB_NAMES, workers=1, progress=False)
+    db = built_db(root / "db", DB_NAMES)
     out = root / "out"
     stats = run_evaluate(_config(db, out), progress=False)
     return db, out, stats, root

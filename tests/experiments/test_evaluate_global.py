@@ -6,7 +6,6 @@ import numpy as np
 
 from brdfval.data.database import load_database
 from brdfval.data.formats import read_pattern
-from brdfval.databases import build_database
 from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
 from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
 from brdfval.sampling.global_pattern import rotate_pattern
@@ -14,8 +13,8 @@ from brdfval.sampling.global_pattern import rotate_pattern
 NAMES = ["m009_fabric01", "m020_fabric20", "m121_wood01"]
 
 
-def test_global_pattern_is_turned_onto_the_query(tmp_path):
-    db_path = build_database(tmp_path / "db", names=NAMES, progress=False)
+def test_global_pattern_is_turned_onto_the_query(tmp_path, built_db):
+    db_path = built_db(tmp_path / "db", NAMES)
     out = tmp_path / "run"
     run_evaluate(EvaluateConfig(db=str(db_path), out=str(out), methods=["global"], counts=[120],
                                 materials=["m020_fabric20"], workers=1), progress=False)

@@ -11,7 +11,6 @@ from pathlib import Path
 import pytest
 
 from brdfval.data.database import material_names
-from brdfval.databases import build_database
 from brdfval.experiments import evaluate
 from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
 from brdfval.sampling import METHODS, artefacts
@@ -22,9 +21,8 @@ ALL = set(METHODS)
 
 
 @pytest.fixture(scope="module")
-def db(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("identity") / "db"
-    return build_database(folder, names=DB_NAMES, workers=1, progress=False)
+def db(tmp_path_factory, built_db) -> Path:
+    return built_db(tmp_path_factory.mktemp("identity") / "db", DB_NAMES)
 
 
 @pytest.fixture

@@ -16,7 +16,6 @@ import pytest
 from brdfval.cli import main
 from brdfval.data.database import material_names
 from brdfval.data.formats import read_pattern
-from brdfval.databases import build_database
 from brdfval.errors import BRDFPathError, FolderInUseError
 from brdfval.experiments.evaluate import RESULTS_MARKER, EvaluateConfig, run_evaluate
 
@@ -27,9 +26,8 @@ METHODS = ["slices", "lincomb"]
 
 
 @pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    return build_database(tmp_path_factory.mktemp("outputs") / "db", names=DB_NAMES, workers=1,
-                          progress=False)
+def db(tmp_path_factory, built_db):
+    return built_db(tmp_path_factory.mktemp("outputs") / "db", DB_NAMES)
 
 
 def _run(db, out, counts=(150, 297), **kw):

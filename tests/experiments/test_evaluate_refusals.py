@@ -13,7 +13,6 @@ import json
 import pytest
 
 from brdfval.data.database import material_names
-from brdfval.databases import build_database
 from brdfval.errors import BRDFFormatError, BRDFPathError, BRDFValueError
 from brdfval.experiments import evaluate as evaluate_module
 from brdfval.experiments.evaluate import RESULTS_MARKER, EvaluateConfig, run_evaluate
@@ -24,9 +23,8 @@ QUERIES = DB_NAMES
 
 
 @pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    return build_database(tmp_path_factory.mktemp("refusals") / "db", names=DB_NAMES, workers=1,
-                          progress=False)
+def db(tmp_path_factory, built_db):
+    return built_db(tmp_path_factory.mktemp("refusals") / "db", DB_NAMES)
 
 
 def _config(database, out, **kw):

@@ -18,7 +18,6 @@ import pytest
 
 from brdfval.data.database import material_names
 from brdfval.data.formats import read_pattern
-from brdfval.databases import build_database
 from brdfval.experiments import evaluate
 from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate, simulate_schedule
 from brdfval.sampling import METHODS
@@ -75,9 +74,8 @@ def _same_as_previous(previous: dict[tuple, dict], out: Path, methods=tuple(METH
 
 
 @pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    return build_database(tmp_path_factory.mktemp("schedule-db") / "db", names=DB_NAMES, workers=1,
-                          progress=False)
+def db(tmp_path_factory, built_db):
+    return built_db(tmp_path_factory.mktemp("schedule-db") / "db", DB_NAMES)
 
 
 @pytest.fixture(scope="module")

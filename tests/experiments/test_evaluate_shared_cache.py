@@ -36,9 +36,9 @@ METHODS = ["adaptive", "slices", "proposed1"]  # proposed1 reads every database 
 
 
 @pytest.fixture(scope="module")
-def dbs(tmp_path_factory) -> dict[str, Path]:
+def dbs(tmp_path_factory, built_db) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("shared-cache")
-    a = build_database(root / "a", names=A_NAMES, workers=1, progress=False)
+    a = built_db(root / "a", A_NAMES)
     assert seed_from_built(root / "b", a, B_NAMES) == len(B_NAMES)  # copied, not measured again
     b = build_database(root / "b", names=B_NAMES, workers=1, progress=False)
     c = root / "c"

@@ -13,7 +13,6 @@ import pytest
 from scipy import stats
 
 from brdfval.data.database import material_names
-from brdfval.databases import build_database
 from brdfval.experiments.evaluate import EvaluateConfig, format_recommendations, run_evaluate
 from brdfval.experiments.significance import (
     ALL,
@@ -142,9 +141,9 @@ def twin_method(monkeypatch):
     monkeypatch.setitem(METHODS, "slices_twin", replace(METHODS["slices"], name="slices_twin"))
 
 
-def test_negative_control_through_evaluate(tmp_path, twin_method):
+def test_negative_control_through_evaluate(tmp_path, twin_method, built_db):
     names = [material_names()[i] for i in (2, 20, 45, 62, 101, 130)]
-    db = build_database(tmp_path / "db", names=names, workers=1, progress=False)
+    db = built_db(tmp_path / "db", names)
     out = tmp_path / "run"
     run_evaluate(EvaluateConfig(db=str(db), out=str(out), methods=["uniform", "slices", "slices_twin"],
                                 counts=[297], workers=1), progress=False)

@@ -50,10 +50,8 @@ def chromium_requirement() -> tuple[Callable[..., str], str]:
 
 
 @pytest.fixture(scope="session")
-def small_db(tmp_path_factory) -> Path:
-    from brdfval.databases import build_database
-
-    return build_database(tmp_path_factory.mktemp("report_db") / "db", names=DB_NAMES, progress=False)
+def small_db(tmp_path_factory, built_db) -> Path:
+    return built_db(tmp_path_factory.mktemp("report_db") / "db", DB_NAMES)
 
 
 @pytest.fixture(scope="session")

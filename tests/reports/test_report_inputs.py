@@ -82,14 +82,12 @@ def test_a_misspelt_scene_is_refused_before_any_rendering(results_copy, tmp_path
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
 
 
-def test_a_database_other_than_the_runs_is_refused(results_copy, small_db, tmp_path, capsys):
+def test_a_database_other_than_the_runs_is_refused(results_copy, small_db, built_db, tmp_path, capsys):
     """Found by the audit of 2026-12-24: ``--db`` of another database (or the built-in one taken when
     the run's had moved) gave references, mosaics and renderings of other tables than the PSNRs'."""
     import shutil
 
-    from brdfval.databases import build_database
-
-    other = build_database(tmp_path / "other", names=["m009_fabric01", "m121_wood01"], progress=False)
+    other = built_db(tmp_path / "other", ["m009_fabric01", "m121_wood01"])
     assert main(["report", "--results", str(results_copy), "--db", str(other), "--out", str(tmp_path / "r"),
                  "--no-render"]) == 1
     err = capsys.readouterr().err

@@ -35,14 +35,13 @@ def test_sections_on_two_processes_equal_one_process(complete_results, small_db,
 
 
 @pytest.fixture(scope="module")
-def glossy_results(tmp_path_factory):
+def glossy_results(tmp_path_factory, built_db):
     """A run on a database holding m139_plastic03, whose table's directional albedo exceeds 1 (a
     lobe narrower than the grid; benchmarks/RESULTS.md): rendering it warns."""
-    from brdfval.databases import build_database
     from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
 
     root = tmp_path_factory.mktemp("glossy")
-    db = build_database(root / "db", names=["m139_plastic03", "m009_fabric01"], progress=False)
+    db = built_db(root / "db", ["m139_plastic03", "m009_fabric01"])
     run_evaluate(EvaluateConfig(db=str(db), out=str(root / "run"), methods=["uniform"], counts=[150],
                                 workers=1), progress=False)
     return root / "run", db

@@ -12,7 +12,6 @@ from brdfval.cli import main
 from brdfval.data.database import material_names, synthesize_material
 from brdfval.data.formats import read_brdf, read_pattern
 from brdfval.data.metrics import psnr
-from brdfval.databases import build_database
 from brdfval.errors import BRDFValueError
 from brdfval.experiments.evaluate import EvaluateConfig, reconstruct_result, run_evaluate
 from brdfval.preprocessing.alignment import alignment_slice_positions
@@ -92,9 +91,9 @@ def test_leave_one_out_reconstruction_beats_splines_at_few_samples(library):
     assert psnr(query, table) > psnr(query, reconstruct_pattern(query, result.pattern))
 
 
-def test_end_to_end_sample_reconstruct_evaluate(tmp_path):
+def test_end_to_end_sample_reconstruct_evaluate(tmp_path, built_db):
     names = [material_names()[i] for i in (20, 45, 62, 101, 130)]
-    db = build_database(tmp_path / "db", names=names, workers=1, progress=False)
+    db = built_db(tmp_path / "db", names)
     query = db / f"{names[1]}.bin"
     pattern_path = tmp_path / "linbasis.json"
     assert main(["sample", "--method", "linbasis", "--brdf", str(query), "--db", str(db), "--count", "300",

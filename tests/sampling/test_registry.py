@@ -15,7 +15,6 @@ from brdfval.data.database import load_database, material_names
 from brdfval.data.formats import read_brdf, read_pattern
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions
 from brdfval.data.metrics import psnr
-from brdfval.databases import build_database
 from brdfval.errors import BRDFValueError
 from brdfval.experiments.evaluate import EvaluateConfig, run_evaluate
 from brdfval.reconstruction import reconstruct_pattern
@@ -34,9 +33,9 @@ from brdfval.sampling.registry import open_resources
 
 
 @pytest.fixture(scope="module")
-def small_db(tmp_path_factory):
+def small_db(tmp_path_factory, built_db):
     names = [material_names()[i] for i in (20, 45, 62, 101)]
-    return build_database(tmp_path_factory.mktemp("db") / "db", names=names, workers=1, progress=False), names
+    return built_db(tmp_path_factory.mktemp("db") / "db", names), names
 
 
 def _code_of(method: SamplingMethod) -> list:
