@@ -26,13 +26,19 @@ def rendered_report(tmp_path_factory, complete_results, small_db):
     return index
 
 
+@pytest.fixture(scope="module")
+def rendered_page(rendered_report, tmp_path_factory):
+    """What Chromium saw of the rendered report, with a full-page screenshot; the tests read it."""
+    shot = tmp_path_factory.mktemp("screenshot") / "report.png"
+    return check_page(rendered_report, screenshot=shot, full_page=True), shot
+
+
 def _summary(results_dir):
     return json.loads((results_dir / "summary.json").read_text())
 
 
-def test_report_loads_cleanly_with_every_image(rendered_report, tmp_path):
-    shot = tmp_path / "report.png"
-    page = check_page(rendered_report, screenshot=shot, full_page=True)
+def test_report_loads_cleanly_with_every_image(rendered_page):
+    page, shot = rendered_page
     assert page.console_errors == []
     assert page.failed_requests == []
     assert page.status == "complete"
@@ -50,9 +56,9 @@ def test_report_loads_cleanly_with_every_image(rendered_report, tmp_path):
     assert screenshot.shape[0] > 900 and screenshot.std() > 10  # a real, non-blank page
 
 
-def test_tables_hold_the_numbers_of_summary_json(rendered_report, complete_results):
+def test_tables_hold_the_numbers_of_summary_json(rendered_page, complete_results):
     summary = _summary(complete_results)
-    page = check_page(rendered_report)
+    page, _ = rendered_page
     for table_id, key in (("summary-psnr", "mean_psnr"), ("summary-is", "instability"),
                           ("summary-seconds", "mean_seconds")):
         rows = page.tables[table_id]
@@ -84,13 +90,13 @@ def test_best_method_per_column_is_marked(rendered_report, complete_results):
         assert marker in html
 
 
-def test_which_differences_are_real(rendered_report, complete_results):
+def test_which_differences_are_real(rendered_report, rendered_page, complete_results):
     """The report shows evaluate's paired statistics: which method per category and count (with
     its interval and the methods it does not beat), every pair's test, and marks only the
     differences that hold."""
     summary = _summary(complete_results)
     stats = summary["statistics"]
-    page = check_page(rendered_report)
+    page, _ = rendered_page
     rows = page.tables["recommendations"]
     assert rows[0][1:] == [f"{c} samples" for c in summary["counts"]]
     shown = {row[0]: row[1:] for row in rows[1:]}
