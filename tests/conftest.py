@@ -1,6 +1,6 @@
 """Shared fixtures: small deterministic tables, the path of the real measured RGL files, a fresh
-interpreter for code that must choose its own Mitsuba variant, and built-in databases whose
-materials are measured once per test session."""
+interpreter for code that must choose its own Mitsuba variant, and the built-in materials'
+model tables and measured databases, each made once per test session."""
 
 from __future__ import annotations
 
@@ -74,3 +74,24 @@ def built_db(tmp_path_factory) -> Callable[[Path, Sequence[str]], Path]:
         return build_database(folder, names=list(names), workers=1, progress=False)
 
     return build
+
+
+@pytest.fixture(scope="session")
+def model_table() -> Callable[..., BRDFTable]:
+    """``model_table(which, rotation_deg=None)``: ``synthesize_material(which, rotation_deg=...)``
+    (seed 0, no noise), synthesized once per test session: several modules read the same models
+    (seconds each for a calibrated fabric). The values are read-only, shared by the tests that
+    ask for the same table; the metadata is each caller's own copy."""
+    from brdfval.data.database import material_spec, synthesize_material
+
+    tables: dict[tuple[str, float | None], BRDFTable] = {}
+
+    def get(which: int | str, rotation_deg: float | None = None) -> BRDFTable:
+        key = (material_spec(which).name, None if rotation_deg is None else float(rotation_deg))
+        if key not in tables:
+            table = synthesize_material(key[0], rotation_deg=rotation_deg)
+            table.values.setflags(write=False)
+            tables[key] = table
+        return tables[key].replace(tables[key].values)
+
+    return get

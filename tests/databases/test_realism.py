@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdfval.data.database import material_specs, synthesize_spec
+from brdfval.data.database import material_specs
 from brdfval.data.grid import reciprocal_positions
 from brdfval.databases.realism import PSNR_CAP_DB, loo_psnr, loo_residuals, singular_values
 
@@ -31,7 +31,7 @@ def test_an_exact_dependence_is_reproduced_exactly():
     assert s[-1] / s[0] < 1e-12
 
 
-def test_the_models_have_no_exact_or_near_exact_linear_dependence():
+def test_the_models_have_no_exact_or_near_exact_linear_dependence(model_table):
     """Issue 11 (v2: rank 120 of 150, held-out materials reproduced at ~130 dB): noise-free model
     tables of two materials of every kind are linearly independent and none is reproduced by the
     others near-exactly (the measured database adds noise on top: benchmarks/RESULTS.md)."""
@@ -44,7 +44,7 @@ def test_the_models_have_no_exact_or_near_exact_linear_dependence():
             chosen.append(s)
     p = reciprocal_positions()
     values = np.stack(
-        [synthesize_spec(s).values[:, p[:, 0], p[:, 1], p[:, 2], p[:, 3]] for s in chosen], axis=1
+        [model_table(s.name).values[:, p[:, 0], p[:, 1], p[:, 2], p[:, 3]] for s in chosen], axis=1
     )
     for c in range(3):
         s = singular_values(values[c])

@@ -120,15 +120,15 @@ def test_costs_and_bad_input(own_frame):
     assert estimate_shift_from_slice(table.at(alignment_slice_positions()), table) == 0  # RGB rows
 
 
-def test_strongly_anisotropic_database_materials_align(template):
+def test_strongly_anisotropic_database_materials_align(template, model_table):
     """The issue's target: at least 95 % within one step (modulo 180 degrees), full tables."""
-    from brdfval.data.database import material_specs, synthesize_spec
+    from brdfval.data.database import material_specs
 
     strong = [s for s in material_specs() if s.anisotropy == "strong"]
     assert len(strong) == 37
     full, sliced = [], []
     for spec in strong:
-        table = synthesize_spec(spec)
+        table = model_table(spec.name)
         full.append(axis_distance(estimate_shift(table, template), spec) <= 1)
         from_slice = estimate_shift_from_slice(slice_values(table), template)
         sliced.append(axis_distance(from_slice, spec) <= 1)

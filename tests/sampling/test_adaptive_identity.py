@@ -395,8 +395,8 @@ COUNTS = (60, 297, 466)
 
 
 @pytest.fixture(scope="module")
-def tables():
-    return {name: synthesize_material(name) for name in MATERIALS}
+def tables(model_table):
+    return {name: model_table(name) for name in MATERIALS}
 
 
 def _frozen(truth: NDArray, count: int, passes: int, threads: int = 1, **kw) -> tuple[NDArray, list]:

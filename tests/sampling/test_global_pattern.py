@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdfval.data.database import synthesize_material
 from brdfval.data.grid import reciprocal_sample_id
 from brdfval.data.metrics import psnr
 from brdfval.preprocessing.alignment import alignment_slice_positions
@@ -16,8 +15,8 @@ from brdfval.sampling._database import database_truth
 
 
 @pytest.fixture(scope="module")
-def small_db():
-    return [synthesize_material(n) for n in ("m020_fabric20", "m041_fabric55", "m106_leather02")]
+def small_db(model_table):
+    return [model_table(n) for n in ("m020_fabric20", "m041_fabric55", "m106_leather02")]
 
 
 def test_alignment_slice_reserved_and_counted(small_db):

@@ -66,8 +66,8 @@ NAMES = [material_names()[i] for i in (2, 20, 45, 62, 75, 101, 130)]
 
 
 @pytest.fixture(scope="module")
-def library():
-    return TemplateLibrary.from_tables([synthesize_material(n) for n in NAMES])
+def library(model_table):
+    return TemplateLibrary.from_tables([model_table(n) for n in NAMES])
 
 
 @pytest.mark.parametrize(("exclude", "components"), [(NAMES[0], 8), (NAMES[4], 12), (None, 30),

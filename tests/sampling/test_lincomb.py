@@ -16,8 +16,8 @@ NAMES = [material_names()[i] for i in (2, 20, 45, 62, 75, 101, 130, 140)]
 
 
 @pytest.fixture(scope="module")
-def lib():
-    return TemplateLibrary.from_tables([synthesize_material(n) for n in NAMES])
+def lib(model_table):
+    return TemplateLibrary.from_tables([model_table(n) for n in NAMES])
 
 
 def _run(lib, query, count, exclude):

@@ -100,8 +100,8 @@ COUNTS = (297, 466, 911, 1438)
 
 
 @pytest.fixture(scope="module")
-def library():
-    return TemplateLibrary.from_tables([synthesize_material(n) for n in NAMES])
+def library(model_table):
+    return TemplateLibrary.from_tables([model_table(n) for n in NAMES])
 
 
 def _matrix(seed: int) -> NDArray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdfval.data.database import material_names, synthesize_material
+from brdfval.data.database import material_names
 from brdfval.data.grid import reciprocal_positions
 from brdfval.data.metrics import psnr
 from brdfval.reconstruction import reconstruct
@@ -19,11 +19,11 @@ COUNT = 400
 
 
 @pytest.fixture(scope="module")
-def library_and_query():
+def library_and_query(model_table):
     """Four materials; the templates are random patterns but one material's, which is the query's
     own adaptive pattern: a candidate that is far better than the others, yet not the nearest
     (the first material other than the one proposed1's matching picks)."""
-    tables = [synthesize_material(material_names()[i]) for i in (20, 45, 62, 101)]
+    tables = [model_table(material_names()[i]) for i in (20, 45, 62, 101)]
     query = tables[2]
     rng = np.random.default_rng(5)
     random = {t.name: reciprocal_positions()[rng.choice(29161, COUNT, replace=False)] for t in tables}

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdfval.data.database import material_names, synthesize_material
+from brdfval.data.database import material_names
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions, reciprocal_sample_id
 from brdfval.errors import BRDFValueError
 from brdfval.sampling.measurement import TableMeasurer, run_steps
@@ -29,8 +29,8 @@ def _stub_patterns(name: str, count: int) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def tables():
-    return [synthesize_material(n) for n in NAMES]
+def tables(model_table):
+    return [model_table(n) for n in NAMES]
 
 
 def test_picks_near_copy_of_query(tables):

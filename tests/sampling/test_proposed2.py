@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdfval.data.database import material_names, synthesize_material
+from brdfval.data.database import material_names
 from brdfval.data.grid import reciprocal_sample_id
 from brdfval.preprocessing.alignment import alignment_slice_positions
 from brdfval.sampling.measurement import StepSource, TableMeasurer, rotate_positions, run_steps
@@ -16,8 +16,8 @@ NAMES = [material_names()[i] for i in (20, 45, 62, 75, 101)]
 
 
 @pytest.fixture(scope="module")
-def tables():
-    return [synthesize_material(n, rotation_deg=0.0) for n in NAMES]
+def tables(model_table):
+    return [model_table(n, rotation_deg=0.0) for n in NAMES]
 
 
 def test_switches_material_when_the_evidence_changes(tables):

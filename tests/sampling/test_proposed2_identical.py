@@ -15,7 +15,7 @@ import pytest
 from numpy.typing import NDArray
 from threadpoolctl import ThreadpoolController
 
-from brdfval.data.database import material_names, synthesize_material
+from brdfval.data.database import material_names
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES, reciprocal_positions, reciprocal_sample_id
 from brdfval.data.table import luminance
 from brdfval.errors import BRDFValueError
@@ -206,8 +206,8 @@ NAMES = [material_names()[i] for i in (2, 20, 45, 62, 75, 101, 130)]
 
 
 @pytest.fixture(scope="module")
-def tables():
-    return {n: synthesize_material(n) for n in NAMES}
+def tables(model_table):
+    return {n: model_table(n) for n in NAMES}
 
 
 @pytest.fixture(scope="module")

@@ -35,9 +35,9 @@ def sample_specs(seed: int = 0) -> list:
 
 
 @pytest.fixture(scope="module")
-def all_tables():
+def all_tables(model_table):
     """The sample of materials of seed 0 as model tables (about 15 s)."""
-    return {s.name: (s, synthesize_material(s.index)) for s in sample_specs(0)}
+    return {s.name: (s, model_table(s.name)) for s in sample_specs(0)}
 
 
 def test_synthesis_is_fast_and_carries_the_spec():
