@@ -4,7 +4,8 @@
 the plan's order, then every per-material task alone in the plan's order, all in this process. A
 run with the new schedule (units of a method and material over its counts, started as soon as the
 shared patterns they read exist, on two local processes, and on a Dask cluster of two worker
-processes) must give the same PSNR and status for every task and the same patterns.
+processes, the last one marked slow) must give the same PSNR and status for every task and the same
+patterns.
 """
 
 from __future__ import annotations
@@ -105,7 +106,12 @@ def test_phases_schedule_and_single_tasks_equal_the_previous_order(previous):
     _same_as_previous(records, out)
 
 
+@pytest.mark.slow
 def test_dask_cluster_of_two_processes_equals_the_previous_order(previous):
+    """Slow (a cluster of two spawned worker processes, 15 s on 2 cores): the default run covers
+    its parts, the Dask path giving the local results (``test_evaluate.py::
+    test_dask_cluster_equals_local_run``) and tasks on other processes giving the previous
+    order's (`test_graph_schedule_on_two_processes_equals_the_previous_order`)."""
     from distributed import LocalCluster
 
     db, root, records = previous
