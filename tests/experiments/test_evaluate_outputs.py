@@ -118,10 +118,11 @@ def test_a_second_evaluate_of_a_folder_is_refused_with_the_holders_pid(db, tmp_p
     assert _run(db, out, counts=(150,)).failed == 0  # the killed holder's lock is gone with it
 
 
-def test_two_runs_sharing_a_cache_are_one_writer_at_a_time(db, tmp_path):
-    """Two real ``brdfval evaluate`` processes, other results folders, one ``--cache``: the second
-    is refused naming the first's pid (it would have computed the same shared patterns beside it);
-    once the first is gone (killed: flock leaves no stale lock), the second runs."""
+def test_two_runs_sharing_a_cache_are_one_writer_at_a_time(db, tmp_path, capsys):
+    """A real ``brdfval evaluate`` process and a second run (here, in this process), other results
+    folders, one ``--cache``: the second is refused naming the first's pid (it would have computed
+    the same shared patterns beside it); once the first is gone (killed: flock leaves no stale
+    lock), the second runs."""
     cache = tmp_path / "shared-cache"
     args = ["--db", str(db), "--methods", "adaptive", "proposed1", "--materials", *QUERIES, "--cache",
             str(cache), "--workers", "1", "--quiet"]
@@ -136,12 +137,11 @@ def test_two_runs_sharing_a_cache_are_one_writer_at_a_time(db, tmp_path):
             assert first.poll() is None, first.stderr.read()
             assert time.monotonic() < deadline
             time.sleep(0.02)
-        second = subprocess.run([sys.executable, "-m", "brdfval", "evaluate", *args, "--counts", "150",
-                                 "--out", str(tmp_path / "b")], cwd=ROOT, capture_output=True, text=True,
-                                timeout=120)
+        capsys.readouterr()
+        rc = main(["evaluate", *args, "--counts", "150", "--out", str(tmp_path / "b")])
         assert first.poll() is None, "the first run ended before the second tried: the test proves nothing"
-        assert second.returncode == 1
-        assert f"{cache}: is in use by process {first.pid} (brdfval evaluate" in second.stderr
+        assert rc == 1
+        assert f"{cache}: is in use by process {first.pid} (brdfval evaluate" in capsys.readouterr().err
         assert not (tmp_path / "b" / "summary.json").exists()
     finally:
         os.kill(first.pid, signal.SIGKILL)  # a killed holder: its lock goes with it (flock)
