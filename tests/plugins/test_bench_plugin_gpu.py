@@ -8,6 +8,7 @@ with exit code 2 and say that nothing was measured. The GPU run itself is record
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import subprocess
@@ -37,8 +38,16 @@ def test_cpu_path_agrees_and_writes_its_block(tmp_path, mi):
     assert text.count("<!-- bench_plugin_gpu:start -->") == 1
     plugin_section = text.split("## Mitsuba plugin", 1)[1].split("\n## ", 1)[0]
     assert "bench_plugin_gpu.py --res 16 --spp 4 --renders 3" in plugin_section
-    # a second run replaces the block instead of adding one
-    assert _run(*args, cwd=tmp_path).returncode == 0
+    # a second run replaces the block instead of adding one (in this process: a second interpreter
+    # would only import and compile again); the script sets llvm_ad_rgb, the session's is restored
+    spec = importlib.util.spec_from_file_location("bench_plugin_gpu", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    variant = mi.variant()
+    try:
+        assert script.main(list(args)) == 0
+    finally:
+        mi.set_variant(variant)
     again = results.read_text()
     assert again.count("<!-- bench_plugin_gpu:start -->") == 1
     def outside(t: str) -> str:
