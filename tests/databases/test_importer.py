@@ -15,7 +15,7 @@ from brdfval.cli.main_job import is_foreign, plan_main_job
 from brdfval.data.database import load_database, synthesize_material
 from brdfval.data.formats import read_brdf, write_brdf
 from brdfval.data.formats.merl import merl_sample_angles, write_merl
-from brdfval.databases import build_database, import_collection, measure_material
+from brdfval.databases import import_collection, measure_material
 from brdfval.errors import BRDFFormatError, BRDFValueError
 from brdfval.preprocessing.raw import write_raw
 from brdfval.sampling.templates import TemplateLibrary
@@ -32,15 +32,13 @@ def _merl_values() -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def sources(tmp_path_factory):
+def sources(tmp_path_factory, built_db):
     """One file of every importable kind (UTIA tables from a measured database), and the RGL folder."""
     if not RGL_DIR.is_dir() or not list(RGL_DIR.glob("*.bsdf")):
         pytest.skip(f"real measured BRDFs not present at {RGL_DIR}")
     rgl_dir = RGL_DIR
     root = tmp_path_factory.mktemp("sources")
-    db = load_database(
-        build_database(root / "built", names=["m019_fabric18", "m076_fabric111"], workers=2, progress=False)
-    )
+    db = load_database(built_db(root / "built", ["m019_fabric18", "m076_fabric111"]))
     files = root / "files"
     files.mkdir()
     write_brdf(db["m019_fabric18"].replace(name="m201_fabric01"), files / "m201_fabric01.bin")
