@@ -57,6 +57,14 @@ def _plan(db: Path, out: Path, methods=tuple(METHODS)) -> tuple[dict[str, str], 
     return {t["method"]: t["key"] for t in tasks}, jobs
 
 
+@pytest.fixture(scope="module")
+def unedited(db, tmp_path_factory) -> tuple[Path, tuple[dict[str, str], dict[str, set[str]]]]:
+    """A results folder and the plan of every method in it before any edit (read by the tests)."""
+    artefacts.clear_identity_cache()
+    out = tmp_path_factory.mktemp("unedited")
+    return out, _plan(db, out)
+
+
 @pytest.mark.parametrize(
     ("module", "tasks", "shared"),
     [
@@ -73,10 +81,10 @@ def _plan(db: Path, out: Path, methods=tuple(METHODS)) -> tuple[dict[str, str], 
         ("brdfval.reports.report", set(), set()),
     ],
 )
-def test_an_edit_invalidates_exactly_what_depends_on_it(db, tmp_path, edit, module, tasks, shared):
-    before_tasks, before_shared = _plan(db, tmp_path)
+def test_an_edit_invalidates_exactly_what_depends_on_it(db, unedited, edit, module, tasks, shared):
+    out, (before_tasks, before_shared) = unedited
     edit(module)
-    after_tasks, after_shared = _plan(db, tmp_path)
+    after_tasks, after_shared = _plan(db, out)
     assert {m for m in before_tasks if before_tasks[m] != after_tasks[m]} == tasks
     assert {k for k in before_shared if before_shared[k] != after_shared[k]} == shared
 
