@@ -17,8 +17,7 @@ from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_float, nonnegative_int, number_at_least, positive_int
 from brdfval.data.database import load_database
 from brdfval.data.formats import read_brdf, read_pattern, write_brdf, write_pattern
-from brdfval.data.formats._atomic import check_target
-from brdfval.data.formats.pattern import PATTERN_FILE
+from brdfval.data.formats.pattern import check_pattern_target
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import CHANNEL_HANDLING, psnr
 from brdfval.databases import default_database
@@ -51,11 +50,18 @@ def sample_count(text: str) -> int:
 
 def pattern_paths(out: str, counts: list[int]) -> list[Path]:
     """Output file per count: ``--out`` itself for one count; else ``{count}`` filled in, or
-    ``NAME_<count>.json`` beside ``--out``."""
+    ``NAME_<count>.json`` beside ``--out``.
+
+    Only ``{count}`` is a placeholder: other braces are part of the name. A count given twice is
+    refused (`BRDFValueError`): its file would be computed and written twice.
+    """
+    repeated = sorted({c for c in counts if counts.count(c) > 1})
+    if repeated:
+        raise BRDFValueError(f"--count {', '.join(map(str, repeated))} given more than once")
     if len(counts) == 1 and "{count}" not in out:
         return [Path(out)]
     if "{count}" in out:
-        return [Path(out.format(count=c)) for c in counts]
+        return [Path(out.replace("{count}", str(c))) for c in counts]
     p = Path(out)
     return [p.with_name(f"{p.stem}_{c}{p.suffix or '.json'}") for c in counts]
 
@@ -136,8 +142,8 @@ def _sample(args: argparse.Namespace) -> int:
     parameters = _sample_parameters(method, args)
     counts = list(args.count)
     paths = pattern_paths(args.out, counts)
-    for path in paths:  # a folder or a foreign file in the way is refused before minutes of work
-        check_target(path, PATTERN_FILE)
+    for path in paths:  # a wrong extension, a folder or a foreign file: refused before minutes of work
+        check_pattern_target(path)
     query = read_brdf(args.brdf, clamp_negatives=args.clamp) if args.brdf else None
     if query is None and method.kind != "fixed":
         raise BRDFValueError(f"--method {method.name} needs --brdf FILE (the material to sample)")
@@ -217,7 +223,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="sample count(s)")
     p.add_argument("--brdf", help="the material to sample (.bin, .exr, ...)")
     p.add_argument("--db", help="database folder (default: the built-in database)")
-    p.add_argument("--out", required=True, help="pattern JSON file (may contain {count})")
+    p.add_argument("--out", required=True, help="pattern file, *.json (may contain {count})")
     p.add_argument("--passes", type=nonnegative_int, default=DEFAULT_PASSES,
                    help="refinement passes of Algorithm 1 (steps 6-7) of the chosen method")
     p.add_argument("--workers", type=positive_int, default=2, help="threads for global")

@@ -90,3 +90,32 @@ def test_an_out_in_the_way_is_refused_before_any_sampling(tmp_path, brdf_file, c
     err = capsys.readouterr().err
     assert str(target) in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "p_60.json").exists()
+
+
+@pytest.mark.parametrize("out", ["p_{count}.bin", "p_{count}.txt", "p_{count}"])
+def test_an_out_that_is_not_json_is_refused_before_any_sampling(tmp_path, brdf_file, capsys, monkeypatch,
+                                                                out):
+    """Found by the audit of 2026-12-24: ``sample --out p.bin`` wrote the JSON pattern under a
+    table's extension (and ``p.txt`` as text), after computing it."""
+    from brdfval.sampling import adaptive
+
+    def no_sampling(*args, **kwargs):
+        raise AssertionError("the pattern was computed before --out was checked")
+
+    monkeypatch.setattr(adaptive, "adaptive_patterns", no_sampling)
+    assert main(["sample", "--method", "adaptive", "--count", "60", "--brdf", str(brdf_file),
+                 "--out", str(tmp_path / out)]) == 1
+    err = capsys.readouterr().err
+    assert "p_60" in err and "*.json" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [brdf_file.name]
+
+
+def test_out_braces_other_than_count_and_repeated_counts(tmp_path, brdf_file, capsys):
+    """Found by the audit of 2026-12-24: ``--out 'a{count}{x}.json'`` ended in an internal error
+    (KeyError from str.format) and ``--count 60 60`` computed and wrote one file twice."""
+    assert [p.name for p in pattern_paths("a{count}{x}.json", [60])] == ["a60{x}.json"]
+    assert [p.name for p in pattern_paths("a{}.json", [60, 90])] == ["a{}_60.json", "a{}_90.json"]
+    assert main(["sample", "--method", "adaptive", "--count", "60", "90", "60", "--brdf", str(brdf_file),
+                 "--out", str(tmp_path / "a_{count}.json")]) == 1
+    err = capsys.readouterr().err
+    assert "--count 60 given more than once" in err and not list(tmp_path.glob("a_*"))

@@ -18,18 +18,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from brdfval.data.formats._atomic import write_text_atomic
+from brdfval.data.formats._atomic import check_target, write_text_atomic
 from brdfval.data.formats._sniff import FileKind
 from brdfval.data.grid import N_PHI, N_THETA, canonical_positions, reciprocal_sample_id
 from brdfval.errors import BRDFFormatError, BRDFValueError
 
-__all__ = ["SamplingPattern", "read_pattern", "write_pattern", "PATTERN_FORMAT", "PATTERN_FILE"]
+__all__ = ["SamplingPattern", "read_pattern", "write_pattern", "check_pattern_target", "PATTERN_FORMAT",
+           "PATTERN_FILE", "PATTERN_EXTENSION"]
 
 PATTERN_FORMAT = "brdfval-sampling-pattern"
 PATTERN_VERSION = 1
 #: What an existing file must be for `write_pattern` to replace it: a pattern file.
 PATTERN_FILE = FileKind("a brdfval sampling pattern (JSON)",
                         lambda head, size: f'"{PATTERN_FORMAT}"'.encode() in head)
+#: The extension of a pattern file (the README's table of formats): what `write_pattern` writes.
+PATTERN_EXTENSION = ".json"
 #: Exclusive upper bounds of ``(ti, pi, tv, pv)``.
 _POSITION_LIMITS = (N_THETA, N_PHI, N_THETA, N_PHI)
 
@@ -105,8 +108,27 @@ class SamplingPattern:
         return cls(np.asarray(positions), **kwargs)
 
 
+def check_pattern_target(path: str | os.PathLike[str]) -> Path:
+    """Check that a pattern may be written to ``path``, before any work that computes it.
+
+    Refused, naming the path (`brdfval.errors.BRDFFormatError` or `brdfval.errors.BRDFPathError`):
+    a name not ending in ``.json`` (a pattern named ``p.bin`` or ``p.txt`` would pass for a file of
+    another format), and whatever `brdfval.data.formats._atomic.check_target` refuses (a folder, a
+    path under a file, an existing file that is not a pattern).
+    """
+    path = Path(path)
+    if path.suffix.lower() != PATTERN_EXTENSION:
+        raise BRDFFormatError(path, f"cannot be written as a sampling pattern: extension {path.suffix!r}; "
+                                    f"a pattern file is named *{PATTERN_EXTENSION}")
+    return check_target(path, PATTERN_FILE)
+
+
 def write_pattern(pattern: SamplingPattern, path: str | os.PathLike[str]) -> Path:
-    """Write a pattern as JSON, atomically (one sample per line, for readable diffs)."""
+    """Write a pattern as JSON, atomically (one sample per line, for readable diffs).
+
+    ``path`` must end in ``.json`` and may replace only a pattern file (`check_pattern_target`).
+    """
+    check_pattern_target(path)
     doc = pattern.to_json()
     samples = doc.pop("samples")
     head = json.dumps(doc, indent=2, default=str)[:-2]

@@ -36,3 +36,13 @@ def test_duplicates_and_bad_files(tmp_path):
     (tmp_path / "d.json").write_text(json.dumps(doc))
     with pytest.raises(BRDFFormatError, match="outside"):
         read_pattern(tmp_path / "d.json")
+
+
+@pytest.mark.parametrize("name", ["p.bin", "p.txt", "p", "p.json.partial"])
+def test_write_pattern_refuses_a_name_not_ending_in_json(tmp_path, name):
+    """Found by the audit of 2026-12-24: a pattern was written as JSON under any name (``p.bin``
+    would then pass for a table file)."""
+    with pytest.raises(BRDFFormatError, match=r"extension .*\*\.json"):
+        write_pattern(SamplingPattern(np.array([[1, 2, 3, 4]])), tmp_path / name)
+    assert not list(tmp_path.iterdir())
+    assert write_pattern(SamplingPattern(np.array([[1, 2, 3, 4]])), tmp_path / "P.JSON").exists()
