@@ -13,11 +13,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from brdfval.data.formats._atomic import write_bytes_atomic
+from brdfval.data.formats._atomic import check_target, write_bytes_atomic
 from brdfval.data.formats._sniff import JPEG_FILE, PNG_FILE
 from brdfval.errors import BRDFValueError
 
-__all__ = ["encode_srgb", "log_tonemap", "write_png", "write_image", "read_png", "IMAGE_WRITERS"]
+__all__ = ["encode_srgb", "log_tonemap", "write_png", "write_image", "check_image_target", "read_png",
+           "IMAGE_WRITERS"]
 
 #: Extensions `write_image` writes, and Pillow's name of each format.
 IMAGE_WRITERS = {".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG"}
@@ -38,6 +39,20 @@ def log_tonemap(values: ArrayLike, decades: float = 3.0) -> NDArray:
     peak = float(v.max()) or 1.0
     floor = peak * 10.0 ** (-decades)
     return np.clip(np.log10(np.maximum(v, floor) / floor) / decades, 0.0, 1.0)
+
+
+def check_image_target(path: str | os.PathLike[str]) -> Path:
+    """Check that `write_image` may write ``path``, before the work that makes the picture.
+
+    Refused, naming the path: an extension not in `IMAGE_WRITERS` (`BRDFValueError`), and what
+    `brdfval.data.formats._atomic.check_target` refuses (a folder, an existing file of another kind).
+    """
+    path = Path(path)
+    fmt = IMAGE_WRITERS.get(path.suffix.lower())
+    if fmt is None:
+        raise BRDFValueError(f"{path}: cannot write an image with extension {path.suffix!r}; "
+                             f"writable: {', '.join(IMAGE_WRITERS)}")
+    return check_target(path, PNG_FILE if fmt == "PNG" else JPEG_FILE)
 
 
 def write_image(image: ArrayLike, path: str | os.PathLike[str]) -> Path:

@@ -14,7 +14,7 @@ import json
 from brdfval.cli import add_command
 from brdfval.cli._arguments import finite_float, nonnegative_float, nonnegative_int
 from brdfval.data.database.catalogue import DEFAULT_ALIGNMENT_TEMPLATE
-from brdfval.data.formats import read_brdf, write_brdf
+from brdfval.data.formats import check_brdf_target, read_brdf, write_brdf
 from brdfval.data.grid import PHI_STEP_DEG
 from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.alignment import (
@@ -26,6 +26,7 @@ from brdfval.preprocessing.alignment import (
 from brdfval.preprocessing.raw import (
     N_RAW_PAIRS,
     add_noise,
+    check_raw_target,
     raw_from_material,
     raw_from_table,
     read_raw,
@@ -37,6 +38,7 @@ __all__ = ["register"]
 
 
 def _raw_synth(args: argparse.Namespace) -> int:
+    check_raw_target(args.out)  # a wrong extension or a foreign file: refused before the measurement
     if args.table:
         # they choose and turn a database material; a table is sampled as it is
         given = [f"material {args.material!r}" if args.material is not None else "",
@@ -72,6 +74,7 @@ def _raw_info(args: argparse.Namespace) -> int:
 
 
 def _resample(args: argparse.Namespace) -> int:
+    check_brdf_target(args.out)  # refused before the resampling, not after it
     raw = read_raw(args.raw)
     settings = RBFSettings(kernel=args.kernel, log=not args.linear, smoothing=args.smoothing)
     table = resample(raw, highlights=not args.no_highlights, settings=settings,
@@ -89,6 +92,8 @@ def _resample(args: argparse.Namespace) -> int:
 
 
 def _align(args: argparse.Namespace) -> int:
+    if args.out:
+        check_brdf_target(args.out)  # refused before the template is made and the shift searched
     table = read_brdf(args.file)
     template = read_brdf(args.template) if args.template else default_template()
     if args.slice:

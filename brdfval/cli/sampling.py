@@ -16,13 +16,13 @@ from typing import Any
 from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_float, nonnegative_int, number_at_least, positive_int
 from brdfval.data.database import load_database
-from brdfval.data.formats import read_brdf, read_pattern, write_brdf, write_pattern
+from brdfval.data.formats import check_brdf_target, read_brdf, read_pattern, write_brdf, write_pattern
 from brdfval.data.formats.pattern import check_pattern_target
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import CHANNEL_HANDLING, psnr
 from brdfval.databases import default_database
 from brdfval.errors import BRDFValueError
-from brdfval.imaging import write_image
+from brdfval.imaging import check_image_target, write_image
 from brdfval.reports.images import pattern_image
 from brdfval.sampling import DEFAULT_PASSES, METHODS, PAPER_COUNTS, get_method, make_parameters
 from brdfval.sampling.measurement import SamplingResult, TableMeasurer
@@ -171,6 +171,7 @@ def _sample(args: argparse.Namespace) -> int:
 
 
 def _reconstruct(args: argparse.Namespace) -> int:
+    check_brdf_target(args.out)  # before the database is opened and the table reconstructed
     table = read_brdf(args.brdf, clamp_negatives=args.clamp)
     pattern = read_pattern(args.pattern)
     method = METHODS.get(pattern.method)  # None: a pattern of another tool, reconstructed by splines
@@ -197,6 +198,7 @@ def _psnr(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    check_image_target(args.out)
     pattern = read_pattern(args.pattern)
     table = read_brdf(args.brdf) if args.brdf else None
     write_image(pattern_image(pattern, table, scale=args.scale), args.out)

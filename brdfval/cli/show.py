@@ -22,7 +22,7 @@ from brdfval.data.formats._sniff import image_kind
 from brdfval.data.table import BRDFTable
 from brdfval.databases import measured_material
 from brdfval.errors import BRDFFormatError, BRDFValueError
-from brdfval.imaging import encode_srgb, log_tonemap, write_image
+from brdfval.imaging import check_image_target, encode_srgb, log_tonemap, write_image
 
 __all__ = ["register", "load_table", "tonemap", "render_overview", "parse_subspace", "write_mosaic_sheet"]
 
@@ -105,6 +105,7 @@ def render_overview(
 
 
 def _show(args: argparse.Namespace) -> int:
+    check_image_target(args.out)  # before a material name is measured and resampled
     table = load_table(args.file, seed=args.seed, db=args.db)
     if args.exposure is not None and args.exposure <= 0:
         raise BRDFValueError(f"--exposure must be > 0, got {args.exposure}")

@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from brdfval.data.formats._atomic import atomic_path, write_text_atomic
+from brdfval.data.formats._atomic import atomic_path, check_target, write_text_atomic
 from brdfval.data.formats._sniff import FileKind
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFFormatError, BRDFValueError
@@ -72,6 +72,7 @@ __all__ = [
     "add_noise",
     "read_raw",
     "write_raw",
+    "check_raw_target",
 ]
 
 RAW_THETAS_DEG: tuple[float, ...] = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0)
@@ -325,14 +326,33 @@ def _flat_angles() -> list[NDArray]:
     return [a.ravel() for a in raw_pair_angles()]
 
 
+_RAW_KINDS = {".npz": RAW_NPZ_FILE, ".csv": RAW_CSV_FILE}
+
+
+def check_raw_target(path: str | os.PathLike[str]) -> Path:
+    """Check that a raw measurement may be written to ``path``, before the work that makes it.
+
+    Refused, naming the path: an extension other than ``.npz`` or ``.csv``
+    (`brdfval.errors.BRDFFormatError`), and what `brdfval.data.formats._atomic.check_target`
+    refuses (`brdfval.errors.BRDFPathError`: a folder, a path under a file, an existing file that
+    is not a raw measurement of that extension).
+    """
+    path = Path(path)
+    kind = _RAW_KINDS.get(path.suffix.lower())
+    if kind is None:
+        raise BRDFFormatError(path, f"cannot be written as a raw measurement: extension {path.suffix!r}; "
+                                    f"use one of {', '.join(RAW_EXTENSIONS)}")
+    return check_target(path, kind)
+
+
 def write_raw(raw: RawMeasurement, path: str | os.PathLike[str]) -> Path:
     """Write ``raw`` to ``.npz`` or ``.csv`` (by extension), atomically (see the module notes).
 
     An existing non-empty file is replaced only when it is a raw measurement of that extension
-    (`RAW_NPZ_FILE`, `RAW_CSV_FILE`); anything else is refused before writing
-    (`brdfval.errors.BRDFPathError` naming it).
+    (`RAW_NPZ_FILE`, `RAW_CSV_FILE`); anything else, and another extension, is refused before
+    writing (`check_raw_target`).
     """
-    path = Path(path)
+    path = check_raw_target(path)
     suffix = path.suffix.lower()
     ti, pi, tv, pv = _flat_angles()
     rgb = raw.rgb.reshape(-1, 3)
@@ -343,17 +363,15 @@ def write_raw(raw: RawMeasurement, path: str | os.PathLike[str]) -> Path:
         with atomic_path(path, RAW_NPZ_FILE) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **arrays)
         return path
-    if suffix == ".csv":
-        names = sorted(raw.sample_fields)
-        buf = io.StringIO()
-        buf.write("# " + _header(raw) + "\n")
-        buf.write(",".join((*_CSV_COLUMNS, *names)) + "\n")
-        cols = [ti, pi, tv, pv, rgb[:, 0], rgb[:, 1], rgb[:, 2],
-                *(raw.sample_fields[n].ravel().astype(np.float64) for n in names)]
-        np.savetxt(buf, np.stack(cols, axis=1), delimiter=",", fmt="%.17g")
-        return write_text_atomic(path, buf.getvalue(), kind=RAW_CSV_FILE)
-    raise BRDFFormatError(path, f"cannot be written as a raw measurement: extension {suffix!r}; "
-                                f"use one of {', '.join(RAW_EXTENSIONS)}")
+    # .csv (check_raw_target admits no other extension)
+    names = sorted(raw.sample_fields)
+    buf = io.StringIO()
+    buf.write("# " + _header(raw) + "\n")
+    buf.write(",".join((*_CSV_COLUMNS, *names)) + "\n")
+    cols = [ti, pi, tv, pv, rgb[:, 0], rgb[:, 1], rgb[:, 2],
+            *(raw.sample_fields[n].ravel().astype(np.float64) for n in names)]
+    np.savetxt(buf, np.stack(cols, axis=1), delimiter=",", fmt="%.17g")
+    return write_text_atomic(path, buf.getvalue(), kind=RAW_CSV_FILE)
 
 
 def _assemble(path: Path | None, header: dict, angles: list[NDArray], rgb: NDArray,

@@ -119,3 +119,23 @@ def test_out_braces_other_than_count_and_repeated_counts(tmp_path, brdf_file, ca
                  "--out", str(tmp_path / "a_{count}.json")]) == 1
     err = capsys.readouterr().err
     assert "--count 60 given more than once" in err and not list(tmp_path.glob("a_*"))
+
+
+@pytest.mark.parametrize("command", ["reconstruct", "show-pattern"])
+def test_reconstruct_and_show_pattern_check_out_before_the_work(tmp_path, brdf_file, capsys, monkeypatch,
+                                                                 command):
+    """Found by the audit of 2026-12-24: both read the table and the pattern (and reconstruct
+    opened the database and reconstructed) before refusing an ``--out`` they cannot write."""
+    import brdfval.cli.sampling as cli
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the work was done before --out was checked")
+
+    monkeypatch.setattr(cli, "read_pattern", no_work)
+    out = tmp_path / ("r.txt" if command == "reconstruct" else "p.bin")
+    pattern = str(tmp_path / "p.json")
+    argv = (["reconstruct", "--brdf", str(brdf_file), "--pattern", pattern, "--out", str(out)]
+            if command == "reconstruct" else ["show-pattern", pattern, "--out", str(out)])
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert str(out) in err and len(err.strip().splitlines()) == 1 and not out.exists()

@@ -23,3 +23,21 @@ def test_subspaces_by_index_or_degrees():
 def test_bad_subspaces_name_the_value(text, message):
     with pytest.raises(argparse.ArgumentTypeError, match=message.replace(".", r"\.")):
         parse_subspace(text)
+
+
+@pytest.mark.parametrize("out", ["x.txt", "x.bin", "notes.png"])
+def test_an_out_it_cannot_write_is_refused_before_the_table_is_made(tmp_path, capsys, monkeypatch, out):
+    """Found by the audit of 2026-12-24: ``show m076_fabric111 --out x.txt`` measured and
+    resampled the material first, then refused the extension (a foreign .png likewise)."""
+    import brdfval.cli.show as cli
+    from brdfval.cli import main
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the table was made before --out was checked")
+
+    monkeypatch.setattr(cli, "load_table", no_work)
+    (tmp_path / "notes.png").write_text("my notes")
+    assert main(["show", "m076_fabric111", "--out", str(tmp_path / out)]) == 1
+    err = capsys.readouterr().err
+    assert str(tmp_path / out) in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.png"]

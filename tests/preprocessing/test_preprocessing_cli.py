@@ -103,3 +103,37 @@ def test_raw_synth_of_a_table_refuses_the_material_options(tmp_path, capsys, ran
     assert "--table" in err and (extra[0] if extra[0].startswith("--") else "m033_fabric42") in err
     assert not out.exists()
     assert main(["raw", "synth", "--table", str(tmp_path / "t.bin"), "--out", str(out)]) == 0
+
+
+@pytest.mark.parametrize("command, out", [
+    ("raw synth", "x.txt"), ("raw synth --table", "x.txt"), ("raw synth", "notes.csv"),
+    ("resample", "x.txt"), ("resample", "notes.bin"), ("align", "x.png"), ("align", "notes.bin"),
+])
+def test_an_out_it_cannot_write_is_refused_before_the_work(tmp_path, capsys, monkeypatch, random_table,
+                                                             command, out):
+    """Found by the audit of 2026-12-24: ``raw synth --out x.txt`` measured the material first and
+    refused the extension after; ``resample`` and ``align`` likewise resampled or searched the
+    shift before refusing an ``--out`` they cannot write (another extension, someone's notes)."""
+    import brdfval.cli.preprocess as cli
+
+    write_brdf(random_table, tmp_path / "t.bin")
+    assert main(["raw", "synth", "--table", str(tmp_path / "t.bin"), "--out", str(tmp_path / "t.npz")]) == 0
+    (tmp_path / "notes.csv").write_text("name,category\n")
+    (tmp_path / "notes.bin").write_text("my notes")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    capsys.readouterr()
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the work was done before --out was checked")
+
+    for name in ("raw_from_material", "raw_from_table", "read_raw", "resample", "align", "read_brdf",
+                 "default_template"):
+        monkeypatch.setattr(cli, name, no_work)
+    words = command.split()
+    given = {"raw": [], "resample": [str(tmp_path / "t.npz")], "align": [str(tmp_path / "t.bin")]}[words[0]]
+    if words[-1] == "--table":
+        given = [str(tmp_path / "t.bin")]
+    assert main([*words, *given, "--out", str(tmp_path / out)]) == 1
+    err = capsys.readouterr().err
+    assert str(tmp_path / out) in err and len(err.strip().splitlines()) == 1
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

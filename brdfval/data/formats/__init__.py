@@ -16,10 +16,12 @@ import os
 from pathlib import Path
 from typing import Any
 
+from brdfval.data.formats._atomic import check_target
+from brdfval.data.formats._sniff import EXR_FILE
 from brdfval.data.formats.merl import read_merl
 from brdfval.data.formats.pattern import SamplingPattern, read_pattern, write_pattern
 from brdfval.data.formats.rgl import read_rgl
-from brdfval.data.formats.utia_bin import read_bin, write_bin
+from brdfval.data.formats.utia_bin import BIN_FILE, read_bin, write_bin
 from brdfval.data.formats.utia_exr import read_exr, write_exr
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFFormatError
@@ -27,6 +29,7 @@ from brdfval.errors import BRDFFormatError
 __all__ = [
     "read_brdf",
     "write_brdf",
+    "check_brdf_target",
     "READ_EXTENSIONS",
     "WRITE_EXTENSIONS",
     "SamplingPattern",
@@ -74,19 +77,30 @@ def read_brdf(path: str | os.PathLike[str], clamp_negatives: bool = False, **kwa
     return table
 
 
+def check_brdf_target(path: str | os.PathLike[str]) -> Path:
+    """Check that `write_brdf` may write ``path``, before the work that computes the table.
+
+    Refused, naming the path: an extension other than ``.bin`` or ``.exr``
+    (`brdfval.errors.BRDFFormatError`), and what `brdfval.data.formats._atomic.check_target`
+    refuses (`brdfval.errors.BRDFPathError`: a folder, a path under a file, an existing file that is
+    not a table of that extension).
+    """
+    path = Path(path)
+    kind = {".bin": BIN_FILE, ".exr": EXR_FILE}.get(path.suffix.lower())
+    if kind is None:
+        raise BRDFFormatError(path, f"cannot be written: extension {path.suffix.lower()!r}; "
+                                    f"writable: {', '.join(WRITE_EXTENSIONS)}")
+    return check_target(path, kind)
+
+
 def write_brdf(table: BRDFTable, path: str | os.PathLike[str], **kwargs: Any) -> Path:
     """Write a table to ``.bin`` or ``.exr`` (by extension), atomically.
 
-    ``pixel_type="half"`` writes a half-float EXR.
+    ``pixel_type="half"`` writes a half-float EXR. The target is checked first (`check_brdf_target`).
     """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".bin":
+    path = check_brdf_target(path)
+    if path.suffix.lower() == ".bin":
         if kwargs:
             raise BRDFFormatError(path, f"options {sorted(kwargs)} do not apply to .bin files")
         return write_bin(table, path)
-    if suffix == ".exr":
-        return write_exr(table, path, **kwargs)
-    raise BRDFFormatError(
-        path, f"cannot be written: extension {suffix!r}; writable: {', '.join(WRITE_EXTENSIONS)}"
-    )
+    return write_exr(table, path, **kwargs)
