@@ -19,6 +19,8 @@ sample at all is an error.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -31,16 +33,52 @@ from brdfval.reconstruction.tps import reconstruct_subspace
 __all__ = ["reconstruct", "reconstruct_samples", "reconstruct_pattern", "merge_duplicates"]
 
 
+def _integers(array: ArrayLike, what: str) -> NDArray:
+    """``array`` as int64, refusing bools, strings and non-integral or non-finite numbers: a
+    position 1.7 is no grid node, and truncating it would reconstruct from another sample."""
+    a = np.asarray(array)
+    if a.size == 0:
+        return a.astype(np.int64)
+    if a.dtype == bool or not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)):
+        raise BRDFValueError(f"{what} must be integers, got an array of {a.dtype}")
+    if np.issubdtype(a.dtype, np.floating):
+        bad = ~(np.isfinite(a) & (a == np.round(a)))
+        if bad.any():
+            first = np.ravel(a[bad])[0]
+            raise BRDFValueError(f"{what} must be integers, got {int(bad.sum())} non-integral value(s), "
+                                 f"first {first!r}")
+    return a.astype(np.int64)
+
+
+def _check_smoothing(smoothing: float) -> float:
+    if isinstance(smoothing, bool) or not isinstance(smoothing, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(smoothing) and smoothing >= 0):
+        raise BRDFValueError(f"smoothing must be a finite number >= 0 (0: exact), got {smoothing!r}")
+    return float(smoothing)
+
+
 def merge_duplicates(positions: ArrayLike, values: ArrayLike) -> tuple[NDArray, NDArray]:
     """Reciprocal-sample ids and values of samples, a sample given twice (directly or as its
     reciprocal twin) replaced by the mean of its values.
 
+    ``positions`` is ``(n, 4)`` integers ``(ti, pi, tv, pv)``, ``values`` ``(n,)`` or ``(n, C)``
+    finite numbers; anything else is refused (`BRDFValueError`) rather than reshaped or truncated.
     Returns ``(ids (k,), values (k, C))`` with ids ascending.
     """
-    p = np.asarray(positions, dtype=np.int64).reshape(-1, 4)
-    v = np.asarray(values, dtype=np.float64)
+    p = _integers(positions, "sample positions")
+    if p.size == 0:
+        p = p.reshape(0, 4)
+    if p.ndim != 2 or p.shape[1] != 4:
+        raise BRDFValueError(f"sample positions must be an (n, 4) array of (ti, pi, tv, pv), got shape "
+                             f"{p.shape}")
+    v = np.asarray(values)
+    if v.dtype == bool or not (np.issubdtype(v.dtype, np.integer) or np.issubdtype(v.dtype, np.floating)):
+        raise BRDFValueError(f"sample values must be numbers, got an array of {v.dtype}")
+    v = v.astype(np.float64)
     if v.ndim == 1:
         v = v[:, None]
+    if v.ndim != 2:
+        raise BRDFValueError(f"sample values must be an (n, C) array (RGB: (n, 3)), got shape {v.shape}")
     if len(p) != len(v):
         raise BRDFValueError(f"{len(p)} sample positions but {len(v)} sample values")
     if not np.all(np.isfinite(v)):
@@ -80,10 +118,24 @@ def reconstruct_samples(
         ``(29161, C)``, indexed by reciprocal-sample id. Empty subspaces are filled as the module
         docstring describes.
     """
-    ids = np.asarray(ids, dtype=np.int64).ravel()
+    ids = _integers(ids, "reciprocal-sample ids").ravel()
+    smoothing = _check_smoothing(smoothing)
     if len(ids) == 0:
         raise BRDFValueError("cannot reconstruct a BRDF from zero samples")
-    y = np.asarray(values, dtype=np.float64).reshape(len(ids), -1)
+    if ids.min() < 0 or ids.max() >= N_RECIPROCAL_SAMPLES:
+        raise BRDFValueError(f"reciprocal-sample ids must be in 0..{N_RECIPROCAL_SAMPLES - 1}, got "
+                             f"{int(ids.min() if ids.min() < 0 else ids.max())}")
+    if len(np.unique(ids)) != len(ids):
+        raise BRDFValueError("reciprocal-sample ids must be distinct (merge_duplicates averages repeated "
+                             "samples)")
+    y = np.asarray(values, dtype=np.float64)
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.ndim != 2 or len(y) != len(ids):
+        raise BRDFValueError(f"{len(ids)} reciprocal-sample ids need ({len(ids)}, C) values, got shape "
+                             f"{y.shape}")
+    if not np.all(np.isfinite(y)):
+        raise BRDFValueError(f"sample values hold {int((~np.isfinite(y)).sum())} non-finite entries")
     sub_of, node_of = _id_to_location()
     sub, node = sub_of[ids], node_of[ids]
     out = np.zeros((N_RECIPROCAL_SAMPLES, y.shape[1]))
@@ -128,7 +180,7 @@ def reconstruct(
     values
         ``(n, 3)`` RGB values at those positions.
     smoothing
-        Spline ridge; 0 (default) reproduces the samples exactly.
+        Spline ridge, a finite number >= 0; 0 (default) reproduces the samples exactly.
     name
         Name of the returned table.
 
@@ -142,6 +194,7 @@ def reconstruct(
     >>> from brdfval.data.formats import read_brdf  # doctest: +SKIP
     >>> table = reconstruct(pattern.positions, truth.at(pattern.positions))  # doctest: +SKIP
     """
+    smoothing = _check_smoothing(smoothing)
     ids, y = merge_duplicates(positions, values)
     if y.shape[1] != 3:
         raise BRDFValueError(f"reconstruct needs RGB values of shape (n, 3), got (n, {y.shape[1]})")

@@ -118,3 +118,53 @@ def test_duplicates_averaged_and_bad_input_refused():
         reconstruct([[6, 0, 0, 0]], [[1.0, 1.0, 1.0]])
     with pytest.raises(BRDFValueError, match="non-finite"):
         reconstruct([[1, 0, 1, 0]], [[np.nan, 1.0, 1.0]])
+
+
+@pytest.mark.parametrize("positions, values, message", [
+    ([[1, 2.7, 3, 4]], [[1.0, 1.0, 1.0]], "must be integers, got 1 non-integral value"),
+    ([[1, 2, 3, np.nan]], [[1.0, 1.0, 1.0]], "non-integral"),
+    ([[True, False, True, False]], [[1.0, 1.0, 1.0]], "integers, got an array of bool"),
+    ([["1", "2", "3", "4"]], [[1.0, 1.0, 1.0]], "integers, got an array of <U1"),
+    (np.arange(24).reshape(8, 3) % 5, np.ones((6, 3)), r"an \(n, 4\) array .* got shape \(8, 3\)"),
+    (np.ones((1, 2, 4), dtype=int), np.ones((2, 3)), r"got shape \(1, 2, 4\)"),
+    ([[1, 2, 3, 4]], np.ones((1, 3, 1)), r"an \(n, C\) array .* got shape \(1, 3, 1\)"),
+    ([[1, 2, 3, 4]], [["a", "b", "c"]], "sample values must be numbers"),
+])
+def test_positions_and_values_are_never_reshaped_or_truncated(positions, values, message):
+    """Found by the audit of 2026-12-24: positions 2.7 were truncated to 2 (the value of another
+    sample reconstructed there), an (8, 3) array was read as (6, 4) positions, bools and strings
+    passed as positions, and (n, 3, 1) values ended in numpy's broadcasting error."""
+    with pytest.raises(BRDFValueError, match=message):
+        reconstruct(positions, values)
+
+
+@pytest.mark.parametrize("smoothing", [-1.0, float("nan"), float("inf")])
+def test_smoothing_must_be_finite_and_not_negative(smoothing):
+    """Found by the audit of 2026-12-24: NaN and inf ended in LAPACK's 'illegal value' noise and a
+    LinAlgError, or ran for minutes; -1 returned a table (the CLI refused all three, the Python API
+    none)."""
+    with pytest.raises(BRDFValueError, match="smoothing must be a finite number >= 0"):
+        reconstruct([[1, 2, 3, 4], [1, 3, 3, 4]], np.ones((2, 3)), smoothing=smoothing)
+
+
+def test_reconstruct_samples_refuses_ids_it_cannot_place():
+    from brdfval.reconstruction import reconstruct_samples
+
+    with pytest.raises(BRDFValueError, match=r"in 0\.\.29160, got 29161"):
+        reconstruct_samples([0, 29161], np.ones((2, 3)))
+    with pytest.raises(BRDFValueError, match="distinct"):
+        reconstruct_samples([5, 5], np.ones((2, 3)))
+    with pytest.raises(BRDFValueError, match=r"need \(2, C\) values, got shape \(3, 3\)"):
+        reconstruct_samples([4, 5], np.ones((3, 3)))
+    with pytest.raises(BRDFValueError, match="non-integral"):
+        reconstruct_samples([4.5], np.ones((1, 3)))
+
+
+@pytest.mark.slow
+def test_all_samples_reproduce_the_table(random_table):
+    """The full set of 82,944 positions (every sample and its reciprocal twin) reproduces a
+    reciprocal table; the splines are exact at the samples, so this holds to rounding."""
+    table = random_table.reciprocal()
+    grid = np.stack(np.meshgrid(*[np.arange(n) for n in (6, 48, 6, 48)], indexing="ij"), -1).reshape(-1, 4)
+    rebuilt = reconstruct(grid, table.at(grid))
+    np.testing.assert_allclose(rebuilt.values, table.values, rtol=0, atol=1e-9 * table.values.max())
