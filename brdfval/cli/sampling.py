@@ -107,8 +107,11 @@ def add_method_options(parser: argparse.ArgumentParser) -> None:
                 group.add_argument(_option(name, f.name), dest=_dest(name, f.name), default=None,
                                    action=argparse.BooleanOptionalAction, help=text)
             else:
+                choices = f.metadata.get("choices")
+                metavar = "{" + ",".join(choices) + "}" if choices else base.__name__.upper()
                 group.add_argument(_option(name, f.name), dest=_dest(name, f.name), default=None,
-                                   type=_parameter_type(base, f), metavar=base.__name__.upper(), help=text)
+                                   type=_parameter_type(base, f), choices=choices, metavar=metavar,
+                                   help=text)
 
 
 def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:

@@ -61,7 +61,14 @@ from brdfval.reconstruction.subspaces import _id_to_location, sample_values, sub
 from brdfval.reconstruction.tps import IncrementalSpline
 from brdfval.sampling._database import compress_columns
 from brdfval.sampling.measurement import Measurer, SamplingResult
-from brdfval.sampling.method import Artefact, MethodContext, PatternProducer, SamplingMethod
+from brdfval.sampling.method import (
+    Artefact,
+    MethodContext,
+    PatternProducer,
+    SamplingMethod,
+    check_counts,
+    check_passes,
+)
 
 __all__ = ["Algorithm1", "Algorithm1Result", "adaptive_pattern", "adaptive_patterns", "DEFAULT_PASSES",
            "AdaptiveParameters", "ADAPTIVE_PATTERN", "METHOD"]
@@ -302,17 +309,21 @@ def adaptive_patterns(
     to the largest count. Each pattern's ``seconds`` parameter is its count's share of the run
     (`Algorithm1Result.seconds`). The linear algebra runs on one BLAS thread.
     """
+    counts, passes = check_counts(counts), check_passes(passes)
+    if not isinstance(table, BRDFTable):
+        raise BRDFValueError(f"Algorithm 1 needs a BRDFTable (brdfval.BRDFTable(values) of an array), "
+                             f"got {type(table).__name__}")
     # one BLAS thread: the updates are products of a few hundred, where threads only add
     # synchronisation (and on a busy machine cost several times the work)
     with threadpool_limits(limits=1):
         algo = Algorithm1(sample_values(table.values))
-        results = algo.run_counts(counts, passes=int(passes), progress=progress)
+        results = algo.run_counts(counts, passes=passes, progress=progress)
     return [
         SamplingPattern(
             reciprocal_positions()[r.sample_ids],
             method="adaptive",
             source_material=table.name,
-            parameters={"passes": int(passes), "psnr_history": [[k, round(v, 4)] for k, v in r.history],
+            parameters={"passes": passes, "psnr_history": [[k, round(v, 4)] for k, v in r.history],
                         "seconds": round(r.seconds, 4)},
         )
         for r in results
@@ -341,7 +352,7 @@ def adaptive_pattern(
         ``method="adaptive"``, parameters recording ``passes``, the PSNR after each pass and the
         ``seconds`` the run took.
     """
-    (pattern,) = adaptive_patterns(table, [int(count)], passes=passes, progress=progress)
+    (pattern,) = adaptive_patterns(table, [count], passes=passes, progress=progress)
     return pattern
 
 

@@ -31,10 +31,18 @@ from brdfval.data.grid import reciprocal_positions, reciprocal_sample_id
 from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.alignment import align as align_table
 from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
+from brdfval.reconstruction.subspaces import subspaces
 from brdfval.sampling._database import database_names, database_truth
 from brdfval.sampling.adaptive import DEFAULT_PASSES, Algorithm1
 from brdfval.sampling.measurement import Measurer, SamplingResult, rotate_positions
-from brdfval.sampling.method import Artefact, MethodContext, PatternProducer, SamplingMethod
+from brdfval.sampling.method import (
+    Artefact,
+    MethodContext,
+    PatternProducer,
+    SamplingMethod,
+    check_counts,
+    check_passes,
+)
 
 __all__ = ["global_pattern", "global_patterns", "alignment_sample_ids", "rotate_pattern", "pattern_for_query",
            "GlobalParameters", "GLOBAL_PATTERN", "METHOD"]
@@ -98,6 +106,12 @@ def global_patterns(
     there, plus ``seconds``, the count's share of the run). Memory: one copy of the algorithm's
     state besides the original while a smaller count is refined.
     """
+    reserved = alignment_sample_ids() if reserve_alignment else np.empty(0, dtype=np.int64)
+    # Algorithm 1's own bounds, checked before the database is aligned and stacked (minutes)
+    minimum = len(reserved) + sum(1 for s in subspaces() if not np.isin(s.sample_ids, reserved).any())
+    why = (f"the {len(reserved)} alignment samples and one in each other subspace" if len(reserved)
+           else "one per subspace")
+    counts, passes = check_counts(counts, minimum, why), check_passes(passes)
     transform = None
     if align:
 
@@ -105,11 +119,10 @@ def global_patterns(
             return align_table(table)[0]
 
     truth = database_truth(db, transform)
-    reserved = alignment_sample_ids() if reserve_alignment else np.empty(0, dtype=np.int64)
     with threadpool_limits(limits=max(1, int(workers))):
         algo = Algorithm1(truth, reserved=reserved, compress=compress)
         del truth
-        results = algo.run_counts([int(c) for c in counts], passes=int(passes), progress=progress)
+        results = algo.run_counts(counts, passes=passes, progress=progress)
     names = database_names(db)
     return [
         SamplingPattern(
@@ -117,7 +130,7 @@ def global_patterns(
             method="global",
             source_material=f"database of {len(names)} materials",
             parameters={
-                "passes": int(passes),
+                "passes": passes,
                 "reserved_alignment_samples": int(len(reserved)),
                 "compress": compress,
                 "aligned": bool(align),
@@ -164,7 +177,8 @@ class GlobalParameters:
                         metadata={"help": "refinement passes of Algorithm 1 on the database"})
     align: bool = field(default=True, metadata={"help": "align the database onto the template's axis first"})
     compress: float | None = field(default=1e-9,
-                                   metadata={"help": "energy fraction dropped from the stacked truth"})
+                                   metadata={"help": "energy fraction dropped from the stacked truth",
+                                             "minimum": 0.0})
 
 
 def _compute_patterns(db: Any, counts: list[int], parameters: dict[str, Any], progress: bool = False,

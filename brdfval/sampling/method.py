@@ -27,12 +27,17 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
+import numbers
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from brdfval.data.formats.pattern import SamplingPattern
+from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
 from brdfval.reconstruction import reconstruct
@@ -48,6 +53,9 @@ __all__ = [
     "make_parameters",
     "parameter_fields",
     "reconstruct_splines",
+    "check_count",
+    "check_counts",
+    "check_passes",
 ]
 
 #: The kinds of method, and what each means for the drivers:
@@ -157,6 +165,40 @@ class MethodContext:
         return list(self.exclude) or None
 
 
+def check_count(count: Any, minimum: int = 1, what: str = "sample count", why: str = "") -> int:
+    """``count`` as an ``int``: an integer (not a bool, a float such as 1438.5 or a string) in
+    ``minimum..29161`` (n_s, the distinct reciprocal samples); `BRDFValueError` naming it otherwise.
+
+    Checked where a count enters the library, before any work: a count of 1438.5 would otherwise
+    be truncated silently, and an impossible one found only after minutes (a database aligned).
+    ``why`` says where ``minimum`` comes from.
+    """
+    if isinstance(count, bool) or not isinstance(count, numbers.Integral):
+        raise BRDFValueError(f"{what} must be an integer, got {count!r}")
+    if not minimum <= count <= N_RECIPROCAL_SAMPLES:
+        reason = f"{why}, " if why else ""
+        raise BRDFValueError(f"{what} must be in {minimum}..{N_RECIPROCAL_SAMPLES} ({reason}at most the "
+                             f"{N_RECIPROCAL_SAMPLES} distinct reciprocal samples), got {count}")
+    return int(count)
+
+
+def check_counts(counts: Any, minimum: int = 1, why: str = "") -> list[int]:
+    """`check_count` of each of ``counts`` (an iterable of at least one count), as a list."""
+    if isinstance(counts, (numbers.Number, str, bytes)) or not isinstance(counts, typing.Iterable):
+        raise BRDFValueError(f"sample counts must be a list of integers, got {counts!r}")
+    counts = [check_count(c, minimum, why=why) for c in counts]
+    if not counts:
+        raise BRDFValueError("no sample count given")
+    return counts
+
+
+def check_passes(passes: Any) -> int:
+    """Refinement passes of Algorithm 1 (steps 6-7) as an ``int``: an integer >= 0."""
+    if isinstance(passes, bool) or not isinstance(passes, numbers.Integral) or passes < 0:
+        raise BRDFValueError(f"passes must be an integer >= 0, got {passes!r}")
+    return int(passes)
+
+
 def reconstruct_splines(result: SamplingResult, context: MethodContext) -> BRDFTable:
     """Periodic thin-plate splines through the measured samples (`brdfval.reconstruction`)."""
     return reconstruct(result.pattern.positions, result.values, smoothing=context.smoothing,
@@ -249,5 +291,39 @@ def make_parameters(method: SamplingMethod, values: Mapping[str, Any] | None = N
         raise BRDFValueError(f"method {method.name} has no parameter {', '.join(unknown)} "
                              f"(its parameters: {known})")
     chosen.update(values)
+    hints = dict((f.name, (f, kind)) for f, kind in parameter_fields(method))
+    for name, value in chosen.items():
+        _check_parameter(method, *hints[name], value)
     return method.parameters(**chosen)
 
+
+def _check_parameter(method: SamplingMethod, f: dataclasses.Field, kind: Any, value: Any) -> None:
+    """Refuse a parameter value its type does not admit (`BRDFValueError` naming the method and the
+    parameter), as the command line's option types do: an int (not a bool) of at least the field's
+    ``minimum`` metadata (default 0), a finite float, a bool, a str among the ``choices`` metadata."""
+    args = [a for a in typing.get_args(kind) if a is not type(None)]
+    if value is None and type(None) in typing.get_args(kind):
+        return
+    base = args[0] if args else kind
+    where = f"method {method.name} parameter {f.name}"
+    minimum = f.metadata.get("minimum", 0 if base is int else None)
+    if base is bool:
+        ok = isinstance(value, (bool, np.bool_))
+        wanted = "True or False"
+    elif base is int:
+        ok = not isinstance(value, (bool, np.bool_)) and isinstance(value, numbers.Integral)
+        wanted = f"an integer >= {minimum}"
+    elif base is float:
+        ok = (not isinstance(value, (bool, np.bool_)) and isinstance(value, numbers.Real)
+              and math.isfinite(value))
+        wanted = "a finite number" + (f" >= {minimum:g}" if minimum is not None else "")
+    else:
+        ok = isinstance(value, base) if isinstance(base, type) else True
+        wanted = getattr(base, "__name__", str(base))
+    if ok and minimum is not None and base in (int, float):
+        ok = value >= minimum
+    choices = f.metadata.get("choices")
+    if ok and choices is not None and value not in choices:
+        ok, wanted = False, "one of " + ", ".join(map(str, choices))
+    if not ok:
+        raise BRDFValueError(f"{where}: expected {wanted}, got {value!r}")

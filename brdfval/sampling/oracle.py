@@ -31,7 +31,13 @@ from brdfval.reconstruction.subspaces import sample_values
 from brdfval.sampling.adaptive import ADAPTIVE_PATTERN, AdaptiveParameters
 from brdfval.sampling.measurement import Measurer, SamplingResult, make_result, rotate_positions
 from brdfval.sampling.method import MethodContext, SamplingMethod
-from brdfval.sampling.proposed1 import choose_template, initial_positions, measured_count, template_artefacts
+from brdfval.sampling.proposed1 import (
+    BUDGETS,
+    choose_template,
+    initial_positions,
+    measured_count,
+    template_artefacts,
+)
 from brdfval.sampling.templates import TemplateLibrary, compose_budget
 
 __all__ = ["oracle_pattern", "OracleParameters", "METHOD"]
@@ -94,7 +100,7 @@ class OracleParameters:
         "help": "templates tried, nearest first (None: all, as the paper)", "minimum": 1})
     budget: str = field(default="paper", metadata={
         "help": "proposed1's budget convention: 'paper' (the 42 matching samples on top of the count) "
-                "or 'strict'"})
+                "or 'strict'", "choices": BUDGETS})
 
 
 def _select(measurer: Measurer, context: MethodContext) -> SamplingResult:

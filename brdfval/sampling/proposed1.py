@@ -234,7 +234,7 @@ class Proposed1Parameters:
         "help": "refinement passes of the database materials' adaptive patterns", "shared": "passes"})
     budget: str = field(default="paper", metadata={
         "help": "'paper': only the 48 alignment samples are within the count (the 42 matching samples "
-                "come on top, Section 7); 'strict': every measured sample is"})
+                "come on top, Section 7); 'strict': every measured sample is", "choices": BUDGETS})
 
 
 def template_artefacts(context: MethodContext) -> list[Artefact]:

@@ -29,7 +29,7 @@ from brdfval.sampling.global_pattern import METHOD as GLOBAL
 from brdfval.sampling.linbasis import METHOD as LINBASIS
 from brdfval.sampling.lincomb import METHOD as LINCOMB
 from brdfval.sampling.measurement import SamplingResult, StepSource, TableMeasurer
-from brdfval.sampling.method import MethodContext, SamplingMethod, make_parameters
+from brdfval.sampling.method import MethodContext, SamplingMethod, check_count, make_parameters
 from brdfval.sampling.oracle import METHOD as ORACLE
 from brdfval.sampling.proposed1 import METHOD as PROPOSED1
 from brdfval.sampling.proposed2 import METHOD as PROPOSED2
@@ -147,10 +147,13 @@ def sample_table(method: str, query: BRDFTable, db: Any = None, count: int = 143
         The method's parameters by name (the rest keep their defaults).
     """
     entry = get_method(method)
+    count = check_count(count)
+    if not isinstance(query, BRDFTable):
+        raise BRDFValueError(f"the query must be a BRDFTable, got {type(query).__name__}")
     params = make_parameters(entry, parameters)
     resources = open_resources(entry, params, db, tables={query.name: query})
     exclude = left_out_materials(entry, resources, query)
-    context = MethodContext(count=int(count), parameters=params, resources=resources, query=query.name,
+    context = MethodContext(count=count, parameters=params, resources=resources, query=query.name,
                             exclude=exclude, truth=query if entry.kind == "bound" else None,
                             progress=progress)
     return entry.select(TableMeasurer(query), context)
@@ -165,8 +168,9 @@ def sample_source(method: str, count: int, db: Any = None, exclude: str | None =
     entry = get_method(method)
     if not entry.live:
         raise BRDFValueError(f"{method} cannot drive a live capture; these can: {', '.join(live_methods())}")
+    count = check_count(count)
     params = make_parameters(entry, parameters)
     resources = open_resources(entry, params, db)
-    context = MethodContext(count=int(count), parameters=params, resources=resources,
+    context = MethodContext(count=count, parameters=params, resources=resources,
                             exclude=(exclude,) if exclude else ())
     return StepSource(entry.steps(context))

@@ -489,9 +489,10 @@ class SlicesParameters:
 
     interpolation: str = field(default="slices", metadata={
         "help": "reconstruction: 'slices' (along each slice, then between slices where the data vary "
-                "least) or 'splines' (thin-plate splines through the knots)"})
+                "least) or 'splines' (thin-plate splines through the knots)", "choices": INTERPOLATIONS})
     between: str = field(default="log", metadata={
-        "help": "domain of the interpolation between slices: 'log' (of the values) or 'linear'"})
+        "help": "domain of the interpolation between slices: 'log' (of the values) or 'linear'",
+        "choices": BETWEEN})
 
 
 def _steps(context: MethodContext) -> Steps:

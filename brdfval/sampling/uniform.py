@@ -46,7 +46,7 @@ from brdfval.reconstruction.subspaces import Subspace, subspaces
 from brdfval.reconstruction.tps import node_coordinates, node_kernel, solve_spline, torus_kernel_2d
 from brdfval.sampling._database import compress_columns, database_names, database_truth
 from brdfval.sampling.measurement import Measurer, SamplingResult
-from brdfval.sampling.method import Artefact, MethodContext, PatternProducer, SamplingMethod
+from brdfval.sampling.method import Artefact, MethodContext, PatternProducer, SamplingMethod, check_counts
 
 __all__ = [
     "uniform_pattern",
@@ -280,7 +280,8 @@ def uniform_patterns(
     counts: Iterable[int], db: Any | None = None, progress: bool = False
 ) -> list[SamplingPattern]:
     """Uniform patterns for several counts from one tuning run (the tuning is count-independent)."""
-    counts = [int(c) for c in counts]
+    # checked before the tuning on the database
+    counts = check_counts(counts, minimum=len(subspaces()), why="one matrix per subspace")
     tuning = tune_uniform(db, max_count=max(counts), progress=progress)
     return [_pattern(tuning, c) for c in counts]
 
