@@ -121,7 +121,12 @@ def _normalised(x: NDArray) -> NDArray:
 
 
 def _check_subspaces(subspaces: Sequence[tuple[int, int]]) -> list[tuple[int, int]]:
-    pairs = [(int(a), int(b)) for a, b in subspaces]
+    given = [tuple(pair) for pair in subspaces]
+    for pair in given:
+        if len(pair) != 2 or any(isinstance(x, bool) or not isinstance(x, (int, np.integer)) for x in pair):
+            raise BRDFValueError(f"alignment subspace {pair!r} must be two integer elevation indices "
+                                 "(theta_i_index, theta_v_index)")
+    pairs = [(int(a), int(b)) for a, b in given]
     if not pairs:
         raise BRDFValueError("alignment needs at least one subspace (theta_i_index, theta_v_index)")
     for a, b in pairs:
@@ -134,7 +139,8 @@ def _check_subspaces(subspaces: Sequence[tuple[int, int]]) -> list[tuple[int, in
 
 
 def _luminance_subspaces(table: BRDFTable | NDArray, pairs: list[tuple[int, int]]) -> NDArray:
-    values = table.values if isinstance(table, BRDFTable) else np.asarray(table, dtype=np.float64)
+    # an array is checked as a table is (shape, NaN): a NaN made every cost NaN and the shift 0
+    values = table.values if isinstance(table, BRDFTable) else BRDFTable(table).values
     lum = luminance(values, axis=0)
     return np.stack([lum[a, :, b, :] for a, b in pairs])
 
@@ -209,6 +215,8 @@ def slice_shift_costs(values48: ArrayLike, template: BRDFTable | ArrayLike) -> N
             t = luminance(t, axis=1)
         if t.shape != (N_PHI,):
             raise BRDFValueError(f"a template slice holds 48 values, got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise BRDFValueError("the template's alignment slice values contain NaN or infinite entries")
     b = _normalised(v[None, :, None])[0, :, 0]
     tt = _normalised(t[None, :, None])[0, :, 0]
     idx = (np.arange(N_PHI)[None, :] + np.arange(N_SHIFTS)[:, None]) % N_PHI
@@ -243,6 +251,9 @@ def align(table: BRDFTable, template: BRDFTable | None = None,
     metadata records ``alignment_shift_steps`` and the template's name.
     """
     template = default_template() if template is None else template
+    if not isinstance(table, BRDFTable):
+        raise BRDFValueError(f"align needs a BRDFTable (brdfval.BRDFTable(values) of an array), got "
+                             f"{type(table).__name__}")
     s = estimate_shift(table, template, subspaces)
     aligned = table.rotated(-s)
     aligned.metadata["alignment_shift_steps"] = s

@@ -283,6 +283,12 @@ def raw_from_material(which: int | str, seed: int = 0, rotation_deg: float | Non
     from brdfval.data.database import material_spec
     from brdfval.data.database.models import evaluate
 
+    # a NaN rotation made a measurement of zeros, a NaN or negative noise none at all, silently
+    if rotation_deg is not None and not _finite(rotation_deg):
+        raise BRDFValueError(f"rotation must be a finite number of degrees, got {rotation_deg!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise BRDFValueError(f"database seed must be an integer >= 0, got {seed!r}")
+    _check_noise(noise, "noise")
     spec = material_spec(which, seed)
     rotation = spec.rotation_deg if rotation_deg is None else float(rotation_deg)
     raw = raw_from_function(
@@ -295,6 +301,17 @@ def raw_from_material(which: int | str, seed: int = 0, rotation_deg: float | Non
     return raw
 
 
+def _finite(x: object) -> bool:
+    """Whether ``x`` is a finite real number (not a bool, a string or an array)."""
+    return (not isinstance(x, bool) and isinstance(x, (int, float, np.integer, np.floating))
+            and bool(np.isfinite(x)))
+
+
+def _check_noise(level: object, name: str) -> None:
+    if not _finite(level) or level < 0:
+        raise BRDFValueError(f"{name} level must be a finite number >= 0, got {level!r}")
+
+
 def add_noise(raw: RawMeasurement, relative: float = 0.0, absolute: float = 0.0,
               seed: int | None = None) -> RawMeasurement:
     """Copy of ``raw`` with Gaussian measurement noise (seeded, reproducible).
@@ -303,8 +320,8 @@ def add_noise(raw: RawMeasurement, relative: float = 0.0, absolute: float = 0.0,
     standard normal ``N1, N2`` per sample and channel; ``absolute`` is relative to the mean value.
     The noise settings are recorded in the metadata.
     """
-    if relative < 0 or absolute < 0:
-        raise BRDFValueError(f"noise levels must be >= 0, got relative={relative}, absolute={absolute}")
+    _check_noise(relative, "relative noise")
+    _check_noise(absolute, "absolute noise")
     rng = np.random.default_rng(seed)
     x = raw.rgb
     noisy = x * (1.0 + relative * rng.standard_normal(x.shape))

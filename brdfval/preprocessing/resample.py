@@ -50,7 +50,7 @@ from brdfval.data.grid import N_PHI, N_THETA, TABLE_SHAPE
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.highlights import DEFAULT_THRESHOLD, highlight_nodes
-from brdfval.preprocessing.raw import RawMeasurement
+from brdfval.preprocessing.raw import RawMeasurement, _finite
 
 __all__ = [
     "RBF_KERNELS",
@@ -106,6 +106,15 @@ class RBFSettings:
         # scipy's own ValueError would come from deep inside the resampling, as a bug would
         if self.kernel not in RBF_KERNELS:
             raise BRDFValueError(f"RBF kernel {self.kernel!r} is not one of {', '.join(RBF_KERNELS)}")
+        # NaN smoothing gave a table of NaN, a zero epsilon a singular matrix, deep inside scipy
+        if not _finite(self.smoothing) or self.smoothing < 0:
+            raise BRDFValueError(f"RBF smoothing must be a finite number >= 0, got {self.smoothing!r}")
+        if not _finite(self.epsilon) or self.epsilon <= 0:
+            raise BRDFValueError(f"RBF epsilon must be a finite number > 0, got {self.epsilon!r}")
+        if self.degree is not None and (isinstance(self.degree, bool) or not isinstance(self.degree, int)
+                                        or self.degree < -1):
+            raise BRDFValueError(f"RBF polynomial degree must be None or an integer >= -1, got "
+                                 f"{self.degree!r}")
 
 
 DEFAULT_RBF = RBFSettings()
