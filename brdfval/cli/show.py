@@ -8,6 +8,7 @@ Section 3, Fig. 2b).
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +68,8 @@ def parse_subspace(text: str) -> tuple[int, int]:
         parts = []
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"subspace {text!r} is not TI,TV (for example 4,4 or 60,60)")
+    if not all(math.isfinite(x) for x in parts):  # int(nan) ended in argparse's 'invalid value'
+        raise argparse.ArgumentTypeError(f"subspace {text!r}: elevations must be finite numbers")
     out = []
     for x in parts:
         if x > 5:

@@ -19,6 +19,8 @@ def test_subspaces_by_index_or_degrees():
     ("61,60", "elevation 61 is neither an index 0..5 nor one of 0, 15, ..., 75 degrees"),
     ("1.5,2", "elevation index 1.5 is not in 0..5"),
     ("4", "is not TI,TV"),
+    ("30,nan", "'30,nan': elevations must be finite numbers"),  # audit 2026-12-24: 'invalid value'
+    ("inf,4", "elevations must be finite numbers"),
 ])
 def test_bad_subspaces_name_the_value(text, message):
     with pytest.raises(argparse.ArgumentTypeError, match=message.replace(".", r"\.")):
