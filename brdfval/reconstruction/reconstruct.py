@@ -191,8 +191,16 @@ def reconstruct(
 
     Examples
     --------
-    >>> from brdfval.data.formats import read_brdf  # doctest: +SKIP
-    >>> table = reconstruct(pattern.positions, truth.at(pattern.positions))  # doctest: +SKIP
+    >>> import numpy as np
+    >>> from brdfval.data.database import synthesize_material
+    >>> from brdfval.sampling import uniform_pattern
+    >>> truth = synthesize_material("m076_fabric111")
+    >>> pattern = uniform_pattern(466)                  # equal density (no database given)
+    >>> table = reconstruct(pattern.positions, truth.at(pattern.positions))
+    >>> table.metadata["reconstructed_from"]
+    466
+    >>> bool(np.allclose(table.at(pattern.positions), truth.at(pattern.positions)))   # exact there
+    True
     """
     smoothing = _check_smoothing(smoothing)
     ids, y = merge_duplicates(positions, values)

@@ -168,3 +168,14 @@ def test_all_samples_reproduce_the_table(random_table):
     grid = np.stack(np.meshgrid(*[np.arange(n) for n in (6, 48, 6, 48)], indexing="ij"), -1).reshape(-1, 4)
     rebuilt = reconstruct(grid, table.at(grid))
     np.testing.assert_allclose(rebuilt.values, table.values, rtol=0, atol=1e-9 * table.values.max())
+
+
+def test_the_docstring_example_runs():
+    """Found by the audit of 2026-12-24: reconstruct's example imported read_brdf, used neither
+    it nor anything it defined (``pattern``, ``truth``) and was skipped, so nobody could run it."""
+    import doctest
+    import importlib
+
+    module = importlib.import_module("brdfval.reconstruction.reconstruct")  # not the function of that name
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.attempted >= 6 and result.failed == 0
