@@ -16,7 +16,14 @@ from typing import Any
 from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_float, nonnegative_int, number_at_least, positive_int
 from brdfval.data.database import load_database
-from brdfval.data.formats import check_brdf_target, read_brdf, read_pattern, write_brdf, write_pattern
+from brdfval.data.formats import (
+    SamplingPattern,
+    check_brdf_target,
+    read_brdf,
+    read_pattern,
+    write_brdf,
+    write_pattern,
+)
 from brdfval.data.formats.pattern import check_pattern_target
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import CHANNEL_HANDLING, psnr
@@ -36,7 +43,8 @@ from brdfval.sampling.method import (
 from brdfval.sampling.registry import left_out_materials, open_resources
 from brdfval.sampling.resources import Resources
 
-__all__ = ["register", "pattern_paths", "load_db", "add_method_options", "method_options", "sample_count"]
+__all__ = ["register", "pattern_paths", "load_db", "add_method_options", "method_options", "sample_count",
+           "written"]
 
 
 def sample_count(text: str) -> int:
@@ -130,6 +138,14 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
 def _sample_parameters(method: SamplingMethod, args: argparse.Namespace) -> Any:
     values: dict[str, Any] = {}
     names = {f.name for f, _ in parameter_fields(method)}
+    # an option the method has no use for was ignored without a word (uniform --brdf: a user
+    # believed the pattern was fitted to the material)
+    unused = [option for option, given, used in (
+        ("--untuned", args.untuned, "tuned" in names), ("--no-align", args.no_align, "align" in names),
+        ("--brdf", args.brdf is not None, method.kind != "fixed")) if given and not used]
+    if unused:
+        raise BRDFValueError(f"{', '.join(unused)}: not used by --method {method.name} (leave "
+                             f"{'it' if len(unused) == 1 else 'them'} out)")
     if "passes" in names:
         values["passes"] = args.passes
     if args.no_align and "align" in names:
@@ -169,8 +185,17 @@ def _sample(args: argparse.Namespace) -> int:
             patterns.append(method.select(TableMeasurer(query), ctx).pattern)
     for pattern, path in zip(patterns, paths, strict=True):
         write_pattern(pattern, path)
-        print(f"wrote {path} ({pattern.method}, {pattern.count} samples)")
+        print(f"wrote {path} ({written(pattern)})")
     return 0
+
+
+def written(pattern: SamplingPattern) -> str:
+    """What ``sample`` says of a pattern it wrote: method and samples, and, when the count asked for
+    leaves some out (proposed1's 42 matching samples, Section 7), how many."""
+    uncounted = int(pattern.parameters.get("uncounted", 0) or 0)
+    note = (f": {pattern.count - uncounted} counted, {uncounted} matching samples on top (Section 7; "
+            f"--{pattern.method}-budget strict counts them)" if uncounted else "")
+    return f"{pattern.method}, {pattern.count} samples{note}"
 
 
 def _reconstruct(args: argparse.Namespace) -> int:

@@ -11,6 +11,7 @@ from brdfval.cli import main
 from brdfval.cli.sampling import pattern_paths
 from brdfval.data.database import synthesize_material
 from brdfval.data.formats import read_brdf, read_pattern, write_brdf
+from brdfval.data.grid import reciprocal_positions
 from brdfval.experiments.metrics import psnr
 from brdfval.imaging import read_png
 
@@ -139,3 +140,32 @@ def test_reconstruct_and_show_pattern_check_out_before_the_work(tmp_path, brdf_f
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert str(out) in err and len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("argv, unused", [
+    (["--method", "adaptive", "--brdf", "BRDF", "--untuned"], "--untuned"),
+    (["--method", "adaptive", "--brdf", "BRDF", "--no-align"], "--no-align"),
+    (["--method", "uniform", "--untuned", "--no-align"], "--no-align"),
+    (["--method", "uniform", "--untuned", "--brdf", "BRDF"], "--brdf"),
+])
+def test_an_option_the_method_does_not_use_is_refused(tmp_path, brdf_file, capsys, argv, unused):
+    """Found by the audit of 2026-12-24: ``sample --method uniform --brdf query.bin`` wrote the
+    database's fixed pattern as if fitted to the query, and ``--untuned`` or ``--no-align`` with a
+    method that has no such setting were ignored without a word."""
+    argv = [str(brdf_file) if a == "BRDF" else a for a in argv]
+    assert main(["sample", *argv, "--count", "60", "--out", str(tmp_path / "p.json")]) == 1
+    err = capsys.readouterr().err
+    assert f"{unused}: not used by --method {argv[1]}" in err and not (tmp_path / "p.json").exists()
+
+
+def test_sample_says_which_samples_the_count_leaves_out():
+    """Found by the audit of 2026-12-24: ``sample --method proposed1 --count 297 --out p1.json``
+    said 'wrote p1.json (proposed1, 339 samples)', the 42 matching samples unexplained."""
+    from brdfval.cli.sampling import written
+    from brdfval.data.formats import SamplingPattern
+
+    positions = reciprocal_positions()[:339]
+    p1 = SamplingPattern(positions, method="proposed1", parameters={"budget": "paper", "uncounted": 42})
+    assert written(p1) == ("proposed1, 339 samples: 297 counted, 42 matching samples on top (Section 7; "
+                           "--proposed1-budget strict counts them)")
+    assert written(SamplingPattern(positions[:297], method="adaptive")) == "adaptive, 297 samples"
