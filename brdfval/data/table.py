@@ -18,6 +18,7 @@ from brdfval.data.grid import (
     N_DIRECTIONS,
     N_PHI,
     N_THETA,
+    PHI_STEP_DEG,
     TABLE_SHAPE,
     reciprocal_positions,
 )
@@ -198,8 +199,14 @@ class BRDFTable:
         """The specimen rotated about its normal by ``steps`` azimuth steps (7.5 degrees each).
 
         A rotation by ``alpha`` maps ``B'(phi_i, phi_v) = B(phi_i - alpha, phi_v - alpha)``: the
-        diagonal circular shift of every azimuthal subspace (Section 5).
+        diagonal circular shift of every azimuthal subspace (Section 5). ``steps`` is a whole number
+        (a rotation between grid azimuths is not a shift; 1.5 steps was silently 1).
         """
+        number = not isinstance(steps, (bool, np.bool_)) and isinstance(steps, (int, float, np.integer,
+                                                                                 np.floating))
+        if not (number and np.isfinite(steps) and steps == round(steps)):
+            raise BRDFValueError(f"a rotation is a whole number of {PHI_STEP_DEG:g}-degree azimuth steps, "
+                                 f"got {steps!r}")
         v = np.roll(self.values, shift=(int(steps), int(steps)), axis=(2, 4))
         return self.replace(v)
 

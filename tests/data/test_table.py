@@ -61,3 +61,13 @@ def test_rotation_is_a_diagonal_circular_shift(random_table):
     r = random_table.rotated(5)
     np.testing.assert_array_equal(r.values[:, 2, 10, 3, 20], random_table.values[:, 2, 5, 3, 15])
     np.testing.assert_array_equal(r.rotated(-5).values, random_table.values)
+
+
+@pytest.mark.parametrize("steps", [1.5, float("nan"), float("inf"), True, "2"])
+def test_rotated_takes_whole_steps_only(random_table, steps):
+    """Found by the audit of 2026-12-24: ``rotated(1.5)`` returned ``rotated(1)`` (a user asking for
+    11.25 degrees got 7.5), ``rotated(nan)`` ended in 'cannot convert float NaN to integer'."""
+    with pytest.raises(BRDFValueError, match="whole number of 7.5-degree azimuth steps"):
+        random_table.rotated(steps)
+    np.testing.assert_array_equal(random_table.rotated(2.0).values, random_table.rotated(2).values)
+    np.testing.assert_array_equal(random_table.rotated(np.int64(-3)).values, random_table.rotated(45).values)
