@@ -105,7 +105,10 @@ def _align(args: argparse.Namespace) -> int:
         write_brdf(aligned, args.out)
     where = f", wrote {args.out}" if args.out else ""
     source = "48-sample slice" if args.slice else "full table"
-    print(f"shift {shift} steps ({shift * PHI_STEP_DEG:g} deg, {source}) relative to {template.name}{where}")
+    # the default is the template's model unrotated, not the database table of that name (turned by
+    # its specimen's rotation): naming it alone gave two different shifts "relative to" one name
+    against = template.name if args.template else f"the default template ({template.name}'s model, unrotated)"
+    print(f"shift {shift} steps ({shift * PHI_STEP_DEG:g} deg, {source}) relative to {against}{where}")
     return 0
 
 

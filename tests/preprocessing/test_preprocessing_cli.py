@@ -37,7 +37,11 @@ def test_raw_synth_resample_align(tmp_path, capsys):
 
     aligned_path = tmp_path / "aligned.bin"
     assert main(["align", str(table_path), "--out", str(aligned_path)]) == 0
-    shift = int(re.search(r"shift (\d+) steps", capsys.readouterr().out).group(1))
+    said = capsys.readouterr().out
+    # audit 2026-12-24: it said 'relative to m076_fabric111', the name of a database table turned
+    # by 98.8 degrees that `--template m076_fabric111.bin` aligns to with another shift
+    assert "relative to the default template (m076_fabric111's model, unrotated)" in said
+    shift = int(re.search(r"shift (\d+) steps", said).group(1))
     rotation = material_spec("m033_fabric42").rotation_deg / 7.5  # a two-highlight weave: warp or weft
     assert min(shift_distance(shift, rotation), shift_distance(shift, rotation + 12)) <= 1
     np.testing.assert_allclose(read_brdf(aligned_path).values, table.rotated(-shift).values)
