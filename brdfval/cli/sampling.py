@@ -16,14 +16,20 @@ from typing import Any
 from brdfval.cli import add_command
 from brdfval.cli._arguments import nonnegative_float, nonnegative_int, number_at_least, positive_int
 from brdfval.data.database import load_database
-from brdfval.data.formats import read_brdf, read_pattern, write_brdf, write_pattern
-from brdfval.data.formats._atomic import check_target
-from brdfval.data.formats.pattern import PATTERN_FILE
+from brdfval.data.formats import (
+    SamplingPattern,
+    check_brdf_target,
+    read_brdf,
+    read_pattern,
+    write_brdf,
+    write_pattern,
+)
+from brdfval.data.formats.pattern import check_pattern_target
 from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import CHANNEL_HANDLING, psnr
 from brdfval.databases import default_database
 from brdfval.errors import BRDFValueError
-from brdfval.imaging import write_image
+from brdfval.imaging import check_image_target, write_image
 from brdfval.reports.images import pattern_image
 from brdfval.sampling import DEFAULT_PASSES, METHODS, PAPER_COUNTS, get_method, make_parameters
 from brdfval.sampling.measurement import SamplingResult, TableMeasurer
@@ -37,7 +43,8 @@ from brdfval.sampling.method import (
 from brdfval.sampling.registry import left_out_materials, open_resources
 from brdfval.sampling.resources import Resources
 
-__all__ = ["register", "pattern_paths", "load_db", "add_method_options", "method_options", "sample_count"]
+__all__ = ["register", "pattern_paths", "load_db", "add_method_options", "method_options", "sample_count",
+           "written"]
 
 
 def sample_count(text: str) -> int:
@@ -51,11 +58,18 @@ def sample_count(text: str) -> int:
 
 def pattern_paths(out: str, counts: list[int]) -> list[Path]:
     """Output file per count: ``--out`` itself for one count; else ``{count}`` filled in, or
-    ``NAME_<count>.json`` beside ``--out``."""
+    ``NAME_<count>.json`` beside ``--out``.
+
+    Only ``{count}`` is a placeholder: other braces are part of the name. A count given twice is
+    refused (`BRDFValueError`): its file would be computed and written twice.
+    """
+    repeated = sorted({c for c in counts if counts.count(c) > 1})
+    if repeated:
+        raise BRDFValueError(f"--count {', '.join(map(str, repeated))} given more than once")
     if len(counts) == 1 and "{count}" not in out:
         return [Path(out)]
     if "{count}" in out:
-        return [Path(out.format(count=c)) for c in counts]
+        return [Path(out.replace("{count}", str(c))) for c in counts]
     p = Path(out)
     return [p.with_name(f"{p.stem}_{c}{p.suffix or '.json'}") for c in counts]
 
@@ -101,8 +115,11 @@ def add_method_options(parser: argparse.ArgumentParser) -> None:
                 group.add_argument(_option(name, f.name), dest=_dest(name, f.name), default=None,
                                    action=argparse.BooleanOptionalAction, help=text)
             else:
+                choices = f.metadata.get("choices")
+                metavar = "{" + ",".join(choices) + "}" if choices else base.__name__.upper()
                 group.add_argument(_option(name, f.name), dest=_dest(name, f.name), default=None,
-                                   type=_parameter_type(base, f), metavar=base.__name__.upper(), help=text)
+                                   type=_parameter_type(base, f), choices=choices, metavar=metavar,
+                                   help=text)
 
 
 def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
@@ -121,6 +138,14 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
 def _sample_parameters(method: SamplingMethod, args: argparse.Namespace) -> Any:
     values: dict[str, Any] = {}
     names = {f.name for f, _ in parameter_fields(method)}
+    # an option the method has no use for was ignored without a word (uniform --brdf: a user
+    # believed the pattern was fitted to the material)
+    unused = [option for option, given, used in (
+        ("--untuned", args.untuned, "tuned" in names), ("--no-align", args.no_align, "align" in names),
+        ("--brdf", args.brdf is not None, method.kind != "fixed")) if given and not used]
+    if unused:
+        raise BRDFValueError(f"{', '.join(unused)}: not used by --method {method.name} (leave "
+                             f"{'it' if len(unused) == 1 else 'them'} out)")
     if "passes" in names:
         values["passes"] = args.passes
     if args.no_align and "align" in names:
@@ -136,8 +161,8 @@ def _sample(args: argparse.Namespace) -> int:
     parameters = _sample_parameters(method, args)
     counts = list(args.count)
     paths = pattern_paths(args.out, counts)
-    for path in paths:  # a folder or a foreign file in the way is refused before minutes of work
-        check_target(path, PATTERN_FILE)
+    for path in paths:  # a wrong extension, a folder or a foreign file: refused before minutes of work
+        check_pattern_target(path)
     query = read_brdf(args.brdf, clamp_negatives=args.clamp) if args.brdf else None
     if query is None and method.kind != "fixed":
         raise BRDFValueError(f"--method {method.name} needs --brdf FILE (the material to sample)")
@@ -160,11 +185,21 @@ def _sample(args: argparse.Namespace) -> int:
             patterns.append(method.select(TableMeasurer(query), ctx).pattern)
     for pattern, path in zip(patterns, paths, strict=True):
         write_pattern(pattern, path)
-        print(f"wrote {path} ({pattern.method}, {pattern.count} samples)")
+        print(f"wrote {path} ({written(pattern)})")
     return 0
 
 
+def written(pattern: SamplingPattern) -> str:
+    """What ``sample`` says of a pattern it wrote: method and samples, and, when the count asked for
+    leaves some out (proposed1's 42 matching samples, Section 7), how many."""
+    uncounted = int(pattern.parameters.get("uncounted", 0) or 0)
+    note = (f": {pattern.count - uncounted} counted, {uncounted} matching samples on top (Section 7; "
+            f"--{pattern.method}-budget strict counts them)" if uncounted else "")
+    return f"{pattern.method}, {pattern.count} samples{note}"
+
+
 def _reconstruct(args: argparse.Namespace) -> int:
+    check_brdf_target(args.out)  # before the database is opened and the table reconstructed
     table = read_brdf(args.brdf, clamp_negatives=args.clamp)
     pattern = read_pattern(args.pattern)
     method = METHODS.get(pattern.method)  # None: a pattern of another tool, reconstructed by splines
@@ -191,6 +226,7 @@ def _psnr(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    check_image_target(args.out)
     pattern = read_pattern(args.pattern)
     table = read_brdf(args.brdf) if args.brdf else None
     write_image(pattern_image(pattern, table, scale=args.scale), args.out)
@@ -217,7 +253,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="sample count(s)")
     p.add_argument("--brdf", help="the material to sample (.bin, .exr, ...)")
     p.add_argument("--db", help="database folder (default: the built-in database)")
-    p.add_argument("--out", required=True, help="pattern JSON file (may contain {count})")
+    p.add_argument("--out", required=True, help="pattern file, *.json (may contain {count})")
     p.add_argument("--passes", type=nonnegative_int, default=DEFAULT_PASSES,
                    help="refinement passes of Algorithm 1 (steps 6-7) of the chosen method")
     p.add_argument("--workers", type=positive_int, default=2, help="threads for global")

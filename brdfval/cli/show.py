@@ -8,6 +8,7 @@ Section 3, Fig. 2b).
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,7 @@ from brdfval.data.formats._sniff import image_kind
 from brdfval.data.table import BRDFTable
 from brdfval.databases import measured_material
 from brdfval.errors import BRDFFormatError, BRDFValueError
-from brdfval.imaging import encode_srgb, log_tonemap, write_image
+from brdfval.imaging import check_image_target, encode_srgb, log_tonemap, write_image
 
 __all__ = ["register", "load_table", "tonemap", "render_overview", "parse_subspace", "write_mosaic_sheet"]
 
@@ -67,6 +68,8 @@ def parse_subspace(text: str) -> tuple[int, int]:
         parts = []
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"subspace {text!r} is not TI,TV (for example 4,4 or 60,60)")
+    if not all(math.isfinite(x) for x in parts):  # int(nan) ended in argparse's 'invalid value'
+        raise argparse.ArgumentTypeError(f"subspace {text!r}: elevations must be finite numbers")
     out = []
     for x in parts:
         if x > 5:
@@ -105,6 +108,7 @@ def render_overview(
 
 
 def _show(args: argparse.Namespace) -> int:
+    check_image_target(args.out)  # before a material name is measured and resampled
     table = load_table(args.file, seed=args.seed, db=args.db)
     if args.exposure is not None and args.exposure <= 0:
         raise BRDFValueError(f"--exposure must be > 0, got {args.exposure}")
