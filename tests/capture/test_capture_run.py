@@ -171,12 +171,24 @@ def test_uniform_1438_capture_reconstructs_within_its_noise(fabric, tmp_path):
 def test_stored_adaptive_pattern_is_algorithm_1s(fabric):
     """The test data above is Algorithm 1's pattern for the material today (regenerate it with
     ``write_pattern(adaptive_pattern(builtin_material("m010_fabric03"), 1438), PATH)`` when the
-    algorithm or the built-in database changes)."""
+    algorithm or the built-in database changes).
+
+    Equal to rounding, not bit for bit: Algorithm 1 is greedy (the largest error, step 4), and
+    on another CPU BLAS rounds differently and flips near-ties; the pattern made on the previous
+    machine shares 1238 of its 1438 positions with this machine's (AMD EPYC, 2026-12-24), its
+    reconstruction 6e-4 dB apart. A stale pattern (an earlier database: 280 positions in common,
+    56 dB against 89 dB) fails both checks.
+    """
+    from brdfval.reconstruction import reconstruct_pattern
     from brdfval.sampling.adaptive import adaptive_pattern
 
     stored = read_pattern(DATA / "adaptive_1438_m010_fabric03.json")
     fresh = adaptive_pattern(fabric, 1438)
-    assert np.array_equal(np.asarray(stored.positions), np.asarray(fresh.positions))
+    stored_set, fresh_set = ({tuple(p) for p in np.asarray(x.positions)} for x in (stored, fresh))
+    common = stored_set & fresh_set
+    assert stored.count == fresh.count == 1438 and len(common) >= 0.8 * 1438, len(common)
+    quality = [psnr(fabric, reconstruct_pattern(fabric, p)) for p in (stored, fresh)]
+    assert abs(quality[0] - quality[1]) < 0.01, quality
 
 
 def test_live_method_drives_the_run_and_resumes_by_replay(fabric, tmp_path, toy_live_method):
