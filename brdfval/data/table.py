@@ -8,7 +8,6 @@ float64 in the layout ``[channel][theta_i][phi_i][theta_v][phi_v]`` of the UTIA 
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,35 +24,25 @@ from brdfval.data.grid import (
 )
 from brdfval.errors import BRDFValueError
 
-__all__ = ["BRDFTable", "luminance", "luminance_weights"]
+__all__ = ["BRDFTable", "LUMINANCE_WEIGHTS", "luminance"]
 
 
-@functools.cache
-def luminance_weights() -> NDArray:
-    """Rec.709 / sRGB relative luminance weights (the Y row of the RGB-to-XYZ matrix), from
-    colour-science: about (0.2126, 0.7152, 0.0722). Read-only.
-
-    Computed on first use: importing colour-science takes about 1.5 s, which every process that
-    only reads or writes tables (each spawned worker, each CLI call) would otherwise pay.
-    """
+def _rec709_luminance_weights() -> NDArray:
     import colour
 
-    weights = np.array(colour.RGB_COLOURSPACES["ITU-R BT.709"].matrix_RGB_to_XYZ[1], dtype=np.float64)
-    weights.flags.writeable = False
-    return weights
+    matrix = colour.RGB_COLOURSPACES["ITU-R BT.709"].matrix_RGB_to_XYZ
+    return np.asarray(matrix[1], dtype=np.float64)
 
 
-def __getattr__(name: str) -> Any:
-    # the former constant ``LUMINANCE_WEIGHTS`` still reads, made when first read
-    if name == "LUMINANCE_WEIGHTS":
-        return luminance_weights()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+#: Rec.709 / sRGB relative luminance weights (the Y row of the RGB-to-XYZ matrix), from
+#: colour-science: about (0.2126, 0.7152, 0.0722).
+LUMINANCE_WEIGHTS: NDArray = _rec709_luminance_weights()
 
 
 def luminance(rgb: ArrayLike, axis: int = 0) -> NDArray:
     """Luminance of RGB values along ``axis``: the Rec.709 Y-weighted average (SPEC, Metrics)."""
     rgb = np.asarray(rgb, dtype=np.float64)
-    return np.tensordot(luminance_weights(), np.moveaxis(rgb, axis, 0), axes=(0, 0))
+    return np.tensordot(LUMINANCE_WEIGHTS, np.moveaxis(rgb, axis, 0), axes=(0, 0))
 
 
 @dataclass

@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 from threadpoolctl import ThreadpoolController
 
 from brdfval.data.grid import N_PHI, N_RECIPROCAL_SAMPLES, N_THETA, reciprocal_positions, reciprocal_sample_id
-from brdfval.data.table import luminance, luminance_weights
+from brdfval.data.table import LUMINANCE_WEIGHTS, luminance
 from brdfval.errors import BRDFValueError
 from brdfval.preprocessing.alignment import alignment_slice_positions, estimate_shift_from_slice
 from brdfval.reconstruction import locate, subspaces
@@ -500,7 +500,7 @@ def proposed2_steps(
     matcher = _Matcher(library, count, mask)
     matcher.add(np.asarray(ids), lum)
     query_positions = rotate_positions(_RP, shift)  # every sample in the query's frame, once
-    weights = luminance_weights().reshape(1, 3)
+    weights = LUMINANCE_WEIGHTS.reshape(1, 3)
     while len(ids) < count:
         with contextlib.nullcontext() if single else controller.limit(limits=1):
             m = matcher.best()

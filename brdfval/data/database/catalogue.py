@@ -72,7 +72,7 @@ import numpy as np
 from brdfval.data.database.albedo import max_local_albedo
 from brdfval.data.database.anisotropy import diagonal_subspace_angles, scale_for_index, subspace_anisotropy
 from brdfval.data.database.models import evaluate, hapke_gamma_for_reflectance
-from brdfval.data.table import luminance_weights
+from brdfval.data.table import LUMINANCE_WEIGHTS
 from brdfval.errors import BRDFValueError
 
 __all__ = [
@@ -681,7 +681,7 @@ def _symmetry(anisotropy: str, params: dict) -> int:
 
 def _subspace_luminance(params: dict, rotation: float) -> np.ndarray:
     rgb = evaluate(params, *diagonal_subspace_angles(), rotation_deg=rotation)
-    return rgb @ luminance_weights()
+    return rgb @ LUMINANCE_WEIGHTS
 
 
 def _calibrate_anisotropy(params: dict, rotation: float, strength: str, target: float) -> dict:
