@@ -107,7 +107,7 @@ from brdfval.data.grid import N_RECIPROCAL_SAMPLES
 from brdfval.data.metrics import instability, psnr
 from brdfval.errors import BRDFFormatError, BRDFPathError, BRDFValueError
 from brdfval.experiments.figures import write_figures
-from brdfval.experiments.significance import compare_methods, describe_statistics, recommend
+from brdfval.experiments.significance import NO_INTERVAL, compare_methods, describe_statistics, recommend
 from brdfval.sampling import PAPER_COUNTS
 from brdfval.sampling.artefacts import ArtefactStore, code_identity, database_digest
 from brdfval.sampling.measurement import SamplingResult, TableMeasurer
@@ -1054,7 +1054,7 @@ def format_recommendations(summary: dict[str, Any]) -> str:
     lines = [f"which method (paired over materials; a difference holds when {statistics.get('holds', '?')}):"]
     for r in statistics.get("recommendations", []):
         if r["ci_low"] is None and r["ci_high"] is None:
-            interval = f"(n = {r['n']}: too few materials for an interval)"
+            interval = f"{NO_INTERVAL} (n = {r['n']})"
         else:
             low, high = (f"{x:.2f}" if x is not None else "-" for x in (r["ci_low"], r["ci_high"]))
             interval = f"[{low}, {high}]"

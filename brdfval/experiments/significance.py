@@ -52,6 +52,7 @@ __all__ = [
     "TIE_DB",
     "ALL",
     "smallest_decisive_n",
+    "NO_INTERVAL",
     "PairedComparison",
     "Recommendation",
     "holm",
@@ -72,6 +73,8 @@ TIE_DB = 1e-9
 #: The scope of the comparisons over every material.
 ALL = "all materials"
 _CONFIDENCE = 0.95
+#: Shown in place of an interval that was not computed (fewer materials than `smallest_decisive_n`).
+NO_INTERVAL = "(too few materials for an interval)"
 
 
 @dataclass(frozen=True)

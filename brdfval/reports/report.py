@@ -52,7 +52,7 @@ from brdfval.data.metrics import CHANNEL_HANDLING
 from brdfval.databases import default_database
 from brdfval.errors import BRDFPathError, BRDFValueError
 from brdfval.experiments.evaluate import RESULTS_FORMAT, RESULTS_MARKER, paired_statistics, reconstruct_result
-from brdfval.experiments.significance import ALL
+from brdfval.experiments.significance import ALL, NO_INTERVAL
 from brdfval.imaging import write_png
 from brdfval.rendering import compare as rendering_compare
 from brdfval.rendering.scenes import scene_path
@@ -62,7 +62,7 @@ from brdfval.sampling import METHODS
 from brdfval.sampling.artefacts import database_digest
 
 __all__ = ["build_report", "is_ranked", "choose_detail_count", "replace_folder", "REPORT_MARKER",
-           "report_folder_problem", "NO_INTERVAL"]
+           "report_folder_problem"]
 
 #: The manifest that makes a folder a brdfval report (see the module notes).
 REPORT_MARKER = ".brdfval-report.json"
@@ -143,9 +143,6 @@ def _top_groups(statistics: dict[str, Any]) -> dict[int, set[str]]:
     """Per count, the best method over all materials and the methods it does not beat."""
     return {int(r["count"]): {r["method"], *r["tied"]}
             for r in statistics.get("recommendations", []) if r["scope"] == ALL}
-
-
-NO_INTERVAL = "(too few materials for an interval)"
 
 
 def _interval(low: float | None, high: float | None, digits: int = 2) -> str:

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from brdfval.errors import BRDFFormatError
+from brdfval.experiments.significance import NO_INTERVAL
 from brdfval.imaging import read_png
 from brdfval.reports import build_report, load_results
 from brdfval.reports.browser import check_page
-from brdfval.reports.report import NO_INTERVAL
 
 
 @pytest.fixture(scope="module")
