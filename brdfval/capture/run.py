@@ -83,6 +83,7 @@ from brdfval.data.formats import write_brdf
 from brdfval.data.formats._atomic import write_bytes_atomic, write_text_atomic
 from brdfval.data.formats._lock import LOCK_NAME, folder_lock
 from brdfval.data.formats._sniff import ZIP_FILE
+from brdfval.data.grid import TABLE_SHAPE
 from brdfval.data.table import BRDFTable
 from brdfval.errors import BRDFFormatError, BRDFPathError, BRDFValError, BRDFValueError
 
@@ -836,7 +837,7 @@ def _check_live_reach(rig: Rig, source: SampleSource | None) -> None:
     for any, and a sample out of reach stopped the run at that sample, again at every resume."""
     if source is None or isinstance(source, FixedPattern):
         return
-    every = np.stack([g.ravel() for g in np.indices((6, 48, 6, 48))], axis=1)
+    every = np.stack([g.ravel() for g in np.indices(TABLE_SHAPE[1:])], axis=1)
     try:
         rig.axis_positions(grid_directions(every))
     except BRDFValueError as exc:
